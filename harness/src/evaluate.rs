@@ -1,0 +1,437 @@
+//! Scoring one grasp under a protocol. Everything per object comes prepared and
+//! shared; everything here is per grasp and independent of every other grasp, which
+//! is what makes the pipeline parallel and its output independent of thread count.
+
+use std::sync::{Arc, OnceLock};
+
+use crate::geometry::parity::RAY_DIRECTION;
+use crate::geometry::{ParityMesh, SurfaceMesh, WindingMesh};
+use crate::grasp::GraspRecord;
+use crate::hand::{hand_model, HandContext, HandMesh};
+use crate::mesh::{Aabb, Mesh, Vec3};
+use crate::metrics::volume::{filled_volume, shell_volume, Solid};
+use crate::metrics::{contact, depth, VertexFacts};
+use crate::objects::ObjectSet;
+use crate::pose::Pose;
+use crate::prepared::PreparedObject;
+use crate::protocol::{HandFaces, InsideTest, Protocol, SimRule, VolumeRule};
+use crate::results::{DirectionResult, Figures, SimOutcome};
+
+/// The physics engine of the drop tests, as results name it.
+pub const ENGINE: &str = "rapier3d";
+/// Standard gravity of the published code (m/s^2).
+pub const GRAVITY: f64 = 9.8;
+/// What the legacy code scores for a simulation that fails (cm).
+pub const LEGACY_SIM_FAILURE_CM: f64 = 10.0;
+/// `strict`: a grasp holds when the object moves less than this in every direction (cm).
+pub const STRICT_HOLD_CM: f64 = 2.0;
+
+/// A gravity direction along one axis of the grasp frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Axis {
+    pub index: usize,
+    pub negative: bool,
+}
+
+impl Axis {
+    pub const ALL: [Axis; 6] = [
+        Axis {
+            index: 0,
+            negative: false,
+        },
+        Axis {
+            index: 0,
+            negative: true,
+        },
+        Axis {
+            index: 1,
+            negative: false,
+        },
+        Axis {
+            index: 1,
+            negative: true,
+        },
+        Axis {
+            index: 2,
+            negative: false,
+        },
+        Axis {
+            index: 2,
+            negative: true,
+        },
+    ];
+
+    pub fn parse(s: &str) -> Result<Axis, String> {
+        let (negative, name) = match s.strip_prefix('-') {
+            Some(n) => (true, n),
+            None => (false, s.strip_prefix('+').unwrap_or(s)),
+        };
+        let index = match name {
+            "x" => 0,
+            "y" => 1,
+            "z" => 2,
+            _ => {
+                return Err(format!(
+                    "gravity axis `{s}` is not one of x, -x, y, -y, z, -z"
+                ))
+            }
+        };
+        Ok(Axis { index, negative })
+    }
+
+    pub fn vector(self, magnitude: f64) -> [f64; 3] {
+        let mut g = [0.0; 3];
+        g[self.index] = if self.negative { -magnitude } else { magnitude };
+        g
+    }
+
+    pub fn name(self) -> String {
+        format!(
+            "{}{}",
+            if self.negative { "-" } else { "+" },
+            ["x", "y", "z"][self.index]
+        )
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct EvalOptions {
+    /// Legacy drop tests: gravity along this axis of the grasp frame (the camera frame
+    /// of HO3D/ObMan points y down, hence +y).
+    pub gravity_axis: Axis,
+    pub simulate: bool,
+    /// Replaces every record's `hand.model`.
+    pub hand_model: Option<String>,
+    pub decomposition: sim::DecompositionParams,
+}
+
+impl Default for EvalOptions {
+    fn default() -> Self {
+        EvalOptions {
+            gravity_axis: Axis {
+                index: 1,
+                negative: false,
+            },
+            simulate: true,
+            hand_model: None,
+            decomposition: sim::DecompositionParams::default(),
+        }
+    }
+}
+
+/// Scores grasps of one object set under one protocol.
+pub struct Evaluator<'a> {
+    pub objects: &'a ObjectSet,
+    pub protocol: &'static Protocol,
+    pub options: EvalOptions,
+    cache: sim::DecompositionCache,
+    prepared: Vec<OnceLock<Result<Arc<PreparedObject>, String>>>,
+    warn: &'a (dyn Fn(String) + Sync),
+}
+
+impl<'a> Evaluator<'a> {
+    /// `warn` receives one message per object that needs one (e.g. not watertight).
+    pub fn new(
+        objects: &'a ObjectSet,
+        protocol: &'static Protocol,
+        options: EvalOptions,
+        cache: sim::DecompositionCache,
+        warn: &'a (dyn Fn(String) + Sync),
+    ) -> Self {
+        let prepared = objects.objects.iter().map(|_| OnceLock::new()).collect();
+        Evaluator {
+            objects,
+            protocol,
+            options,
+            cache,
+            prepared,
+            warn,
+        }
+    }
+
+    fn object(&self, id: &str) -> Result<Arc<PreparedObject>, String> {
+        let i = self.objects.position(id).ok_or_else(|| {
+            format!(
+                "unknown object `{id}`: it is not in the object set `{}` ({})",
+                self.objects.name, self.objects.source
+            )
+        })?;
+        self.prepared[i]
+            .get_or_init(|| {
+                let p = PreparedObject::new(&self.objects.objects[i]).map_err(|e| e.to_string())?;
+                if !p.watertight {
+                    (self.warn)(format!(
+                        "object `{id}` is not watertight; its inside test ({}) may misjudge points near its holes",
+                        match self.protocol.inside {
+                            InsideTest::Parity => "ray parity, as the published code",
+                            InsideTest::WindingNumber => "winding number, robust to holes",
+                        }
+                    ));
+                }
+                Ok(Arc::new(p))
+            })
+            .clone()
+    }
+
+    /// Scores one grasp; the error is the grasp's `status`.
+    pub fn evaluate(&self, rec: &GraspRecord, ctx: &HandContext) -> Result<Figures, String> {
+        let pose = rec.pose()?;
+        let model_name = self
+            .options
+            .hand_model
+            .as_deref()
+            .unwrap_or(&rec.hand.model);
+        let hand = hand_model(model_name)
+            .and_then(|m| m.build(&rec.hand, ctx))
+            .map_err(|e| e.to_string())?;
+        self.evaluate_hand(&rec.object, &pose, &hand)
+    }
+
+    /// Scores a hand that is already a mesh, with the object placed by `pose`.
+    pub fn evaluate_hand(
+        &self,
+        object: &str,
+        pose: &Pose,
+        hand: &HandMesh,
+    ) -> Result<Figures, String> {
+        let object = self.object(object)?;
+        check_hand(hand).map_err(|e| e.to_string())?;
+        score(self, &object, pose, hand)
+    }
+}
+
+fn check_hand(hand: &HandMesh) -> crate::error::Result<()> {
+    hand.open().validate("hand mesh")?;
+    hand.closed().validate("hand mesh (closed)")
+}
+
+fn score(
+    ev: &Evaluator,
+    object: &PreparedObject,
+    pose: &Pose,
+    hand: &HandMesh,
+) -> Result<Figures, String> {
+    let p = ev.protocol;
+    let local: Vec<Vec3> = hand
+        .vertices
+        .iter()
+        .map(|v| pose.apply_inverse(*v))
+        .collect();
+
+    // Inside test of the hand vertices against the object, in the object's frame.
+    let rotated_parity;
+    let inside: Vec<bool> = match p.inside {
+        InsideTest::Parity => {
+            let pm = if pose.is_identity_rotation() {
+                object.parity()
+            } else {
+                rotated_parity = ParityMesh::new(&object.mesh, pose.rotate_inverse(RAY_DIRECTION));
+                &rotated_parity
+            };
+            local.iter().map(|v| pm.contains(*v)).collect()
+        }
+        InsideTest::WindingNumber => local
+            .iter()
+            .map(|v| object.winding().contains(*v))
+            .collect(),
+    };
+    let distance = local
+        .iter()
+        .zip(&inside)
+        .map(|(v, &ins)| {
+            if ins {
+                Some(object.surface.distance(*v))
+            } else {
+                object.surface.distance_within(*v, p.contact_m)
+            }
+        })
+        .collect();
+    let facts = VertexFacts { inside, distance };
+    let d = depth::penetration(&facts);
+    let in_contact = contact::contact_map(&facts, p.contact_m);
+    let open = hand.open();
+    let area = contact::area_fraction(&open, &in_contact);
+    let tight = p
+        .contact_tight_m
+        .map(|t| contact::contact_map(&facts, t).iter().any(|c| *c));
+
+    let (volume_m3, _) = match p.volume {
+        VolumeRule::SurfaceShell {
+            pitch_m,
+            hand: faces,
+        } => {
+            let hm = pick(hand, faces);
+            let pm = ParityMesh::new(&hm, RAY_DIRECTION);
+            let pts = object.shell_points(pitch_m)?;
+            shell_volume(
+                pts.iter().map(|q| pose.apply(*q)),
+                &hm.aabb(),
+                |c| pm.contains(c),
+                pitch_m,
+            )
+        }
+        VolumeRule::Filled {
+            pitch_m,
+            hand: faces,
+        } => {
+            let hm = pick(hand, faces);
+            let hs = SurfaceMesh::new(&hm, "hand mesh").map_err(|e| e.to_string())?;
+            let hw = WindingMesh::new(&hm);
+            let identity = |q: Vec3| q;
+            let to_object = |q: Vec3| pose.apply_inverse(q);
+            let hand_solid = Solid {
+                surface: &hs,
+                winding: &hw,
+                watertight: hm.is_watertight(),
+                to_local: &identity,
+            };
+            let object_solid = Solid {
+                surface: &object.surface,
+                winding: object.winding(),
+                watertight: object.watertight,
+                to_local: &to_object,
+            };
+            let object_box = Aabb::of_points(
+                &object
+                    .mesh
+                    .vertices
+                    .iter()
+                    .map(|q| pose.apply(*q))
+                    .collect::<Vec<_>>(),
+            );
+            match hm.aabb().intersection(&object_box) {
+                Some(region) => filled_volume(&hand_solid, &object_solid, &region, pitch_m),
+                None => (0.0, 0),
+            }
+        }
+    };
+
+    let sim = if ev.options.simulate {
+        Some(simulate(ev, object, pose, hand)?)
+    } else {
+        None
+    };
+    let displacement_cm = sim.as_ref().and_then(|s| s.displacement_cm);
+    Ok(Figures {
+        max_depth_cm: d.max_m * 100.0,
+        mean_depth_cm: d.mean_m * 100.0,
+        n_inside: d.n_inside,
+        volume_cm3: volume_m3 * 1e6,
+        contact: in_contact.iter().any(|c| *c),
+        n_contact: in_contact.iter().filter(|c| **c).count(),
+        contact_2mm: tight,
+        contact_area_frac: area,
+        displacement_cm,
+        sim,
+        contact_vertices: p.keep_contact_map.then(|| {
+            in_contact
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| **c)
+                .map(|(i, _)| i as u32)
+                .collect()
+        }),
+    })
+}
+
+fn pick(hand: &HandMesh, faces: HandFaces) -> Mesh {
+    match faces {
+        HandFaces::Open => hand.open(),
+        HandFaces::Closed => hand.closed(),
+    }
+}
+
+/// The protocol's drop test. A legacy simulation that fails scores 10 cm and is
+/// flagged, as the published code does; a failing strict one has no displacement.
+fn simulate(
+    ev: &Evaluator,
+    object: &PreparedObject,
+    pose: &Pose,
+    hand: &HandMesh,
+) -> Result<SimOutcome, String> {
+    let p = ev.protocol;
+    let body = object.body(&ev.cache, &ev.options.decomposition)?;
+    let hm = pick(hand, p.sim_hand);
+    let fail = |mode: &str, e: String, directions| SimOutcome {
+        mode: mode.into(),
+        engine: ENGINE.into(),
+        failed: true,
+        error: Some(e),
+        displacement_cm: if mode == "legacy" {
+            Some(LEGACY_SIM_FAILURE_CM)
+        } else {
+            None
+        },
+        success: None,
+        directions,
+    };
+    let static_hand = match sim::StaticHand::new(&hm.vertices, &hm.faces) {
+        Ok(h) => h,
+        Err(e) => return Ok(fail(mode_name(p.sim), e.to_string(), vec![])),
+    };
+    let run = |axis: Axis, params: sim::DropParams| {
+        sim::drop_test(
+            &static_hand,
+            &body,
+            pose.rotation,
+            pose.translation,
+            &params,
+        )
+        .map(|r| DirectionResult {
+            gravity: axis.name(),
+            translation_cm: r.translation_m * 100.0,
+            rotation_deg: r.rotation_rad.to_degrees(),
+        })
+    };
+    match p.sim {
+        SimRule::Legacy => {
+            let axis = ev.options.gravity_axis;
+            Ok(
+                match run(axis, sim::DropParams::legacy(axis.vector(GRAVITY))) {
+                    Ok(d) => SimOutcome {
+                        mode: "legacy".into(),
+                        engine: ENGINE.into(),
+                        failed: false,
+                        error: None,
+                        displacement_cm: Some(d.translation_cm),
+                        success: Some(d.translation_cm < STRICT_HOLD_CM),
+                        directions: vec![d],
+                    },
+                    Err(e) => fail("legacy", e.to_string(), vec![]),
+                },
+            )
+        }
+        SimRule::Strict => {
+            let mut dirs = vec![];
+            for axis in Axis::ALL {
+                match run(axis, sim::DropParams::strict(axis.vector(GRAVITY))) {
+                    Ok(d) => dirs.push(d),
+                    Err(e) => {
+                        return Ok(fail(
+                            "strict",
+                            format!("gravity {}: {e}", axis.name()),
+                            dirs,
+                        ))
+                    }
+                }
+            }
+            let worst = dirs.iter().map(|d| d.translation_cm).fold(0.0, f64::max);
+            Ok(SimOutcome {
+                mode: "strict".into(),
+                engine: ENGINE.into(),
+                failed: false,
+                error: None,
+                displacement_cm: Some(worst),
+                success: Some(worst < STRICT_HOLD_CM),
+                directions: dirs,
+            })
+        }
+    }
+}
+
+fn mode_name(s: SimRule) -> &'static str {
+    match s {
+        SimRule::Legacy => "legacy",
+        SimRule::Strict => "strict",
+    }
+}

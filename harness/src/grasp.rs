@@ -1,0 +1,228 @@
+//! Grasp records (`graspbench.grasp/v1`, JSON Lines) and their streaming reader.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::pose::Pose;
+
+pub const GRASP_SCHEMA: &str = "graspbench.grasp/v1";
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct GraspRecord {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub schema: Option<String>,
+    pub id: String,
+    pub object: String,
+    #[serde(default = "unknown_method")]
+    pub method: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    pub hand: HandSpec,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub object_pose: Option<PoseSpec>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub score: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub meta: Option<serde_json::Value>,
+}
+
+fn unknown_method() -> String {
+    "unknown".into()
+}
+
+/// The hand of a grasp: a parametric model (`mano`, `open`) or a mesh file (`mesh`).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct HandSpec {
+    pub model: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub side: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub global_orient: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hand_pose: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub betas: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transl: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flat_hand_mean: Option<bool>,
+    /// For `mesh`: an OBJ/PLY/STL file, relative to the grasp file's folder.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path: Option<String>,
+}
+
+/// `object_pose`: a rotation (3x3 matrix, `quat_wxyz` or `axis_angle`) and a translation.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseSpec {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotation: Option<RotationSpec>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quat_wxyz: Option<[f64; 4]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axis_angle: Option<[f64; 3]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub translation: Option<[f64; 3]>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum RotationSpec {
+    Matrix([[f64; 3]; 3]),
+    Quat { quat_wxyz: [f64; 4] },
+    AxisAngle { axis_angle: [f64; 3] },
+}
+
+impl PoseSpec {
+    pub fn resolve(&self) -> std::result::Result<Pose, String> {
+        let given = [
+            self.rotation.is_some(),
+            self.quat_wxyz.is_some(),
+            self.axis_angle.is_some(),
+        ];
+        if given.iter().filter(|g| **g).count() > 1 {
+            return Err(
+                "object_pose gives its rotation twice: use one of rotation, quat_wxyz, axis_angle"
+                    .into(),
+            );
+        }
+        let rotation = match (self.rotation.clone(), self.quat_wxyz, self.axis_angle) {
+            (Some(RotationSpec::Matrix(m)), _, _) => m,
+            (Some(RotationSpec::Quat { quat_wxyz: q }), _, _) | (None, Some(q), _) => {
+                Pose::rotation_from_quat_wxyz(q)
+                    .ok_or("object_pose quat_wxyz is zero or not finite")?
+            }
+            (Some(RotationSpec::AxisAngle { axis_angle: a }), _, _) | (None, None, Some(a)) => {
+                if a.iter().any(|c| !c.is_finite()) {
+                    return Err("object_pose axis_angle has a NaN or infinite entry".into());
+                }
+                Pose::rotation_from_axis_angle(a)
+            }
+            (None, None, None) => Pose::IDENTITY.rotation,
+        };
+        if let Some(defect) = Pose::rotation_defect(&rotation) {
+            return Err(format!("object_pose: {defect}"));
+        }
+        let translation = self.translation.unwrap_or([0.0; 3]);
+        if translation.iter().any(|c| !c.is_finite()) {
+            return Err("object_pose translation has a NaN or infinite entry".into());
+        }
+        Ok(Pose {
+            rotation,
+            translation,
+        })
+    }
+}
+
+impl GraspRecord {
+    pub fn pose(&self) -> std::result::Result<Pose, String> {
+        self.object_pose
+            .as_ref()
+            .map(PoseSpec::resolve)
+            .unwrap_or(Ok(Pose::IDENTITY))
+    }
+}
+
+/// Refuses a schema whose kind or major version this build does not read.
+pub fn check_schema(schema: &str, kind: &str) -> std::result::Result<(), String> {
+    let want = format!("graspbench.{kind}/v1");
+    if schema == want {
+        return Ok(());
+    }
+    Err(match schema.strip_prefix(&format!("graspbench.{kind}/v")) {
+        Some(v) => format!(
+            "schema `{schema}`: version {v} is not known to graspbench {} (it reads `{want}`); upgrade graspbench",
+            crate::VERSION
+        ),
+        None => format!("schema `{schema}` is not `{want}`"),
+    })
+}
+
+/// One line of a grasp file: the record, or why it could not be read.
+pub struct GraspLine {
+    /// 1-based line number.
+    pub line: usize,
+    pub record: std::result::Result<GraspRecord, String>,
+}
+
+/// Streams a JSON Lines grasp file; blank lines are skipped.
+pub struct GraspReader {
+    path: PathBuf,
+    lines: std::io::Lines<BufReader<std::fs::File>>,
+    line: usize,
+}
+
+impl GraspReader {
+    pub fn open(path: &Path) -> Result<GraspReader> {
+        let f = std::fs::File::open(path)
+            .map_err(|e| Error::file(path, format!("cannot open the grasp file: {e}")))?;
+        Ok(GraspReader {
+            path: path.to_path_buf(),
+            lines: BufReader::new(f).lines(),
+            line: 0,
+        })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Iterator for GraspReader {
+    type Item = Result<GraspLine>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        loop {
+            let text = match self.lines.next()? {
+                Ok(t) => t,
+                Err(e) => return Some(Err(Error::line(&self.path, self.line + 1, e))),
+            };
+            self.line += 1;
+            if text.trim().is_empty() {
+                continue;
+            }
+            return Some(Ok(GraspLine {
+                line: self.line,
+                record: parse_line(&text),
+            }));
+        }
+    }
+}
+
+/// Parses and checks one record.
+pub fn parse_line(text: &str) -> std::result::Result<GraspRecord, String> {
+    let rec: GraspRecord = serde_json::from_str(text).map_err(|e| {
+        if ["NaN", "Infinity"].iter().any(|w| text.contains(w)) {
+            format!(
+                "not valid JSON ({e}); NaN and Infinity are not JSON numbers: write finite values"
+            )
+        } else {
+            format!("not a valid grasp record: {e}")
+        }
+    })?;
+    if let Some(s) = &rec.schema {
+        check_schema(s, "grasp")?;
+    }
+    if rec.id.is_empty() {
+        return Err("the grasp has an empty id".into());
+    }
+    let h = &rec.hand;
+    for (name, v) in [
+        ("global_orient", &h.global_orient),
+        ("hand_pose", &h.hand_pose),
+        ("betas", &h.betas),
+        ("transl", &h.transl),
+    ] {
+        if v.as_ref().is_some_and(|v| v.iter().any(|c| !c.is_finite())) {
+            return Err(format!(
+                "grasp `{}`: hand.{name} has a NaN or infinite value",
+                rec.id
+            ));
+        }
+    }
+    rec.pose().map_err(|e| format!("grasp `{}`: {e}", rec.id))?;
+    Ok(rec)
+}

@@ -1,0 +1,88 @@
+//! Hand models: what turns a grasp record's `hand` into a mesh. One trait, one
+//! implementation per model; `mesh` (a mesh file) is here, `mano` and the built-in
+//! `open` hand come with the hand-model work.
+
+use std::path::{Path, PathBuf};
+
+use crate::error::Result;
+use crate::grasp::HandSpec;
+use crate::io::load_mesh;
+use crate::mesh::{Mesh, Vec3};
+
+/// A posed hand in the grasp's frame.
+#[derive(Clone, Debug)]
+pub struct HandMesh {
+    pub vertices: Vec<Vec3>,
+    /// The faces as published (MANO: open at the wrist).
+    pub open_faces: Vec<[u32; 3]>,
+    /// Watertight faces (MANO: open faces plus the wrist cap).
+    pub closed_faces: Vec<[u32; 3]>,
+}
+
+impl HandMesh {
+    pub fn open(&self) -> Mesh {
+        Mesh::new(self.vertices.clone(), self.open_faces.clone())
+    }
+
+    pub fn closed(&self) -> Mesh {
+        Mesh::new(self.vertices.clone(), self.closed_faces.clone())
+    }
+}
+
+/// Where a hand model looks for relative paths.
+#[derive(Clone, Debug, Default)]
+pub struct HandContext {
+    /// The folder of the grasp file: `mesh` paths are relative to it.
+    pub grasp_dir: PathBuf,
+}
+
+pub trait HandModel: Send + Sync {
+    fn name(&self) -> &'static str;
+    fn build(&self, spec: &HandSpec, ctx: &HandContext) -> Result<HandMesh>;
+}
+
+/// `hand.model = "mesh"`: the hand is a mesh file, used as is for both face sets.
+pub struct MeshFileHand;
+
+impl HandModel for MeshFileHand {
+    fn name(&self) -> &'static str {
+        "mesh"
+    }
+
+    fn build(&self, spec: &HandSpec, ctx: &HandContext) -> Result<HandMesh> {
+        let rel = spec.path.as_deref().ok_or_else(|| {
+            crate::error::Error::input(
+                "hand.model is `mesh` but hand.path is missing: give the mesh file",
+            )
+        })?;
+        let path = resolve(&ctx.grasp_dir, rel);
+        let mesh = load_mesh(&path, 1.0)?;
+        Ok(HandMesh {
+            vertices: mesh.vertices,
+            open_faces: mesh.faces.clone(),
+            closed_faces: mesh.faces,
+        })
+    }
+}
+
+fn resolve(base: &Path, rel: &str) -> PathBuf {
+    let p = Path::new(rel);
+    if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        base.join(p)
+    }
+}
+
+/// The hand model registered under `name`.
+pub fn hand_model(name: &str) -> Result<&'static dyn HandModel> {
+    match name {
+        "mesh" => Ok(&MeshFileHand),
+        "mano" | "open" => Err(crate::error::Error::input(format!(
+            "hand model `{name}` is not in this build yet; give hand meshes (`\"model\": \"mesh\", \"path\": ...`)"
+        ))),
+        _ => Err(crate::error::Error::input(format!(
+            "unknown hand model `{name}`: use `mesh`, `mano` or `open`"
+        ))),
+    }
+}

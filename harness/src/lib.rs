@@ -1,0 +1,25 @@
+//! graspbench's core: grasp records, object sets, hand models, geometry, metrics,
+//! protocols and the evaluation pipeline. See `shared/ARCHITECTURE.md` for the map.
+
+pub mod demo;
+pub mod error;
+pub mod evaluate;
+pub mod geometry;
+pub mod grasp;
+pub mod hand;
+pub mod io;
+pub mod mesh;
+pub mod metrics;
+pub mod objects;
+pub mod pipeline;
+pub mod pose;
+pub mod prepared;
+pub mod primitives;
+pub mod protocol;
+pub mod results;
+pub mod summary;
+
+pub use error::{Error, Result};
+
+/// The version every output file records.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");

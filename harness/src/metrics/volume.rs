@@ -1,0 +1,119 @@
+//! Intersection volume of hand and object, the two ways the protocols count it.
+
+use crate::geometry::voxel::unique_indices;
+use crate::geometry::{SurfaceMesh, WindingMesh};
+use crate::mesh::{norm, Aabb, Vec3};
+
+/// `grasptta`/`obman`: the object's surface voxels (grid indices of its subdivided
+/// vertices, `points`, in the hand frame) whose centres are inside the hand.
+/// Returns (volume m^3, voxels counted).
+pub fn shell_volume(
+    points: impl Iterator<Item = Vec3>,
+    hand_bounds: &Aabb,
+    inside_hand: impl Fn(Vec3) -> bool,
+    pitch: f64,
+) -> (f64, usize) {
+    // A point rounds to a centre at most pitch * sqrt(3) / 2 away, so points farther
+    // than one pitch from the hand's box cannot give a centre inside the hand.
+    let reach = hand_bounds.expanded(pitch);
+    let idx = unique_indices(points.filter(|p| reach.contains(p)), pitch);
+    let n = idx
+        .iter()
+        .filter(|i| inside_hand(i.map(|k| k as f64 * pitch)))
+        .count();
+    (n as f64 * pitch.powi(3), n)
+}
+
+/// A closed (or nearly closed) surface for the filled-voxel count.
+pub struct Solid<'a> {
+    pub surface: &'a SurfaceMesh,
+    pub winding: &'a WindingMesh,
+    /// Closed and consistently oriented: the winding number is then 0 or 1.
+    pub watertight: bool,
+    /// Maps a grid (hand-frame) point into the mesh's own coordinates.
+    pub to_local: &'a (dyn Fn(Vec3) -> Vec3 + Sync),
+}
+
+/// Winding numbers within this of 0.5 are resolved voxel by voxel on open meshes.
+const OPEN_MESH_MARGIN: f64 = 0.25;
+
+#[derive(Clone, Copy, PartialEq, Debug)]
+enum State {
+    Inside,
+    Outside,
+    Mixed,
+}
+
+impl Solid<'_> {
+    /// The inside state shared by every grid point within `radius` of `centre`, when
+    /// the surface is farther than that: the winding number of a closed mesh cannot
+    /// change without crossing it. An open mesh's winding number varies smoothly off
+    /// the surface, so it also needs to be clearly away from 0.5.
+    fn state(&self, centre: Vec3, radius: f64) -> State {
+        let local = (self.to_local)(centre);
+        if radius > 0.0
+            && self
+                .surface
+                .distance_within(local, radius * 1.000001 + 1e-9)
+                .is_some()
+        {
+            return State::Mixed;
+        }
+        if radius == 0.0 {
+            return if self.winding.contains(local) {
+                State::Inside
+            } else {
+                State::Outside
+            };
+        }
+        let w = self.winding.winding_number(local);
+        if !self.watertight && (w - 0.5).abs() < OPEN_MESH_MARGIN {
+            return State::Mixed;
+        }
+        if w >= 0.5 {
+            State::Inside
+        } else {
+            State::Outside
+        }
+    }
+}
+
+/// `strict`: voxel centres ((i + 1/2) x `pitch` in the hand frame, so that faces on
+/// round coordinates never pass through a row of centres) within `region` that are
+/// inside both solids, exact per centre. Blocks of the grid that no
+/// surface crosses are classified at once and only blocks on a surface are split.
+/// Returns (volume m^3, points counted).
+pub fn filled_volume(a: &Solid, b: &Solid, region: &Aabb, pitch: f64) -> (f64, usize) {
+    let lo: [i64; 3] = region.min.map(|c| (c / pitch - 0.5).ceil() as i64);
+    let hi: [i64; 3] = region.max.map(|c| (c / pitch - 0.5).floor() as i64);
+    if (0..3).any(|k| lo[k] > hi[k]) {
+        return (0.0, 0);
+    }
+    let n = count(a, b, lo, hi, pitch, [State::Mixed; 2]);
+    (n as f64 * pitch.powi(3), n as usize)
+}
+
+fn count(a: &Solid, b: &Solid, lo: [i64; 3], hi: [i64; 3], pitch: f64, known: [State; 2]) -> u64 {
+    let centre: Vec3 = [0, 1, 2].map(|k| ((lo[k] + hi[k]) as f64 * 0.5 + 0.5) * pitch);
+    let half: Vec3 = [0, 1, 2].map(|k| (hi[k] - lo[k]) as f64 * 0.5 * pitch);
+    let radius = norm(half);
+    let mut states = known;
+    for (s, solid) in states.iter_mut().zip([a, b]) {
+        if *s == State::Mixed {
+            *s = solid.state(centre, radius);
+        }
+        if *s == State::Outside {
+            return 0;
+        }
+    }
+    if states == [State::Inside; 2] {
+        return (0..3).map(|k| (hi[k] - lo[k] + 1) as u64).product();
+    }
+    // Mixed: split the longest side (a single point is never Mixed).
+    let axis = (0..3).max_by_key(|&k| hi[k] - lo[k]).unwrap();
+    let mid = (lo[axis] + hi[axis]).div_euclid(2);
+    let (mut hi_left, mut lo_right) = (hi, lo);
+    hi_left[axis] = mid;
+    lo_right[axis] = mid + 1;
+    count(a, b, lo, hi_left, pitch, states) + count(a, b, lo_right, hi, pitch, states)
+}

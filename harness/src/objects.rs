@@ -1,0 +1,260 @@
+//! Object sets: a manifest (TOML or JSON) listing meshes, or a built-in set made in code.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use serde::Deserialize;
+
+use crate::error::{Error, Result};
+use crate::io::load_mesh;
+use crate::mesh::Mesh;
+use crate::primitives;
+
+/// One object of a set.
+#[derive(Clone, Debug)]
+pub struct ObjectSpec {
+    pub id: String,
+    /// Used for G-HOP's text prompt.
+    pub category: String,
+    pub source: MeshSource,
+    /// The exact volume of the shape the mesh approximates (m^3), when known.
+    pub analytic_volume: Option<f64>,
+}
+
+#[derive(Clone, Debug)]
+pub enum MeshSource {
+    File {
+        path: PathBuf,
+        scale: f64,
+    },
+    Builtin(Builtin),
+    /// Made by the caller (tests, benchmarks, generators).
+    InMemory(Arc<Mesh>),
+}
+
+/// The shapes of `builtin:primitives`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Builtin {
+    Sphere,
+    Box,
+    Cylinder,
+    Torus,
+    Mug,
+}
+
+impl Builtin {
+    pub const ALL: [Builtin; 5] = [
+        Builtin::Sphere,
+        Builtin::Box,
+        Builtin::Cylinder,
+        Builtin::Torus,
+        Builtin::Mug,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Builtin::Sphere => "sphere",
+            Builtin::Box => "box",
+            Builtin::Cylinder => "cylinder",
+            Builtin::Torus => "torus",
+            Builtin::Mug => "mug",
+        }
+    }
+
+    /// Hand-sized shapes: a 4 cm-radius ball, a 6 x 5 x 10 cm box, a can (r 3.2 cm,
+    /// h 11 cm), a ring (R 4 cm, tube 1.5 cm), and a mug.
+    pub fn mesh(self) -> Mesh {
+        match self {
+            Builtin::Sphere => primitives::icosphere(0.04, 4),
+            Builtin::Box => primitives::cuboid([0.06, 0.05, 0.10]),
+            Builtin::Cylinder => primitives::cylinder(0.032, 0.11, 96),
+            Builtin::Torus => primitives::torus(0.04, 0.015, 96, 32),
+            Builtin::Mug => primitives::mug(96),
+        }
+    }
+
+    pub fn analytic_volume(self) -> f64 {
+        use std::f64::consts::PI;
+        match self {
+            Builtin::Sphere => 4.0 / 3.0 * PI * 0.04f64.powi(3),
+            Builtin::Box => 0.06 * 0.05 * 0.10,
+            Builtin::Cylinder => PI * 0.032f64.powi(2) * 0.11,
+            Builtin::Torus => 2.0 * PI * PI * 0.04 * 0.015f64.powi(2),
+            Builtin::Mug => primitives::MUG.volume(),
+        }
+    }
+
+    fn category(self) -> &'static str {
+        match self {
+            Builtin::Sphere => "ball",
+            Builtin::Box => "box",
+            Builtin::Cylinder => "can",
+            Builtin::Torus => "ring",
+            Builtin::Mug => "mug",
+        }
+    }
+}
+
+/// A named list of objects, looked up by id.
+#[derive(Clone, Debug)]
+pub struct ObjectSet {
+    pub name: String,
+    /// What the user passed: a manifest path or `builtin:NAME`.
+    pub source: String,
+    pub objects: Vec<ObjectSpec>,
+    index: HashMap<String, usize>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Manifest {
+    name: String,
+    #[serde(alias = "objects")]
+    object: Vec<ManifestEntry>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ManifestEntry {
+    id: String,
+    mesh: PathBuf,
+    #[serde(default)]
+    category: Option<String>,
+    #[serde(default = "one")]
+    scale: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl ObjectSet {
+    /// Opens `builtin:NAME` or a manifest file (`.toml` or `.json`).
+    pub fn open(spec: &str) -> Result<ObjectSet> {
+        if let Some(name) = spec.strip_prefix("builtin:") {
+            return match name {
+                "primitives" => Ok(ObjectSet::primitives()),
+                _ => Err(Error::input(format!(
+                    "unknown built-in object set `{name}`: the built-in sets are `builtin:primitives`"
+                ))),
+            };
+        }
+        ObjectSet::from_manifest(Path::new(spec))
+    }
+
+    pub fn primitives() -> ObjectSet {
+        let objects = Builtin::ALL
+            .iter()
+            .map(|&b| ObjectSpec {
+                id: format!("primitives/{}", b.name()),
+                category: b.category().to_string(),
+                source: MeshSource::Builtin(b),
+                analytic_volume: Some(b.analytic_volume()),
+            })
+            .collect();
+        ObjectSet::new("primitives".into(), "builtin:primitives".into(), objects)
+            .expect("unique ids")
+    }
+
+    /// A set of meshes made in code.
+    pub fn from_meshes(name: &str, meshes: Vec<(String, Mesh)>) -> Result<ObjectSet> {
+        let objects = meshes
+            .into_iter()
+            .map(|(id, m)| ObjectSpec {
+                category: category_from_id(&id),
+                id,
+                source: MeshSource::InMemory(Arc::new(m)),
+                analytic_volume: None,
+            })
+            .collect();
+        ObjectSet::new(name.into(), format!("in-memory:{name}"), objects).map_err(Error::input)
+    }
+
+    pub fn from_manifest(path: &Path) -> Result<ObjectSet> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Error::file(path, format!("cannot read the object manifest: {e}")))?;
+        let manifest: Manifest = match path.extension().and_then(|e| e.to_str()) {
+            Some("json") => serde_json::from_str(&text)
+                .map_err(|e| Error::file(path, format!("invalid manifest: {e}")))?,
+            Some("toml") => toml::from_str(&text)
+                .map_err(|e| Error::file(path, format!("invalid manifest: {e}")))?,
+            _ => {
+                return Err(Error::file(
+                    path,
+                    "an object manifest must be .toml or .json",
+                ))
+            }
+        };
+        let base = path.parent().unwrap_or(Path::new("."));
+        let mut objects = vec![];
+        for (i, e) in manifest.object.into_iter().enumerate() {
+            if !(e.scale.is_finite() && e.scale > 0.0) {
+                return Err(Error::file(
+                    path,
+                    format!(
+                        "object {} (`{}`): scale must be a positive number",
+                        i + 1,
+                        e.id
+                    ),
+                ));
+            }
+            objects.push(ObjectSpec {
+                category: e.category.unwrap_or_else(|| category_from_id(&e.id)),
+                id: e.id,
+                source: MeshSource::File {
+                    path: base.join(e.mesh),
+                    scale: e.scale,
+                },
+                analytic_volume: None,
+            });
+        }
+        ObjectSet::new(manifest.name, path.display().to_string(), objects)
+            .map_err(|m| Error::file(path, m))
+    }
+
+    fn new(
+        name: String,
+        source: String,
+        objects: Vec<ObjectSpec>,
+    ) -> std::result::Result<ObjectSet, String> {
+        let mut index = HashMap::new();
+        for (i, o) in objects.iter().enumerate() {
+            if index.insert(o.id.clone(), i).is_some() {
+                return Err(format!("object id `{}` is listed twice", o.id));
+            }
+        }
+        Ok(ObjectSet {
+            name,
+            source,
+            objects,
+            index,
+        })
+    }
+
+    pub fn get(&self, id: &str) -> Option<&ObjectSpec> {
+        self.index.get(id).map(|&i| &self.objects[i])
+    }
+
+    /// Position of the object in the set.
+    pub fn position(&self, id: &str) -> Option<usize> {
+        self.index.get(id).copied()
+    }
+}
+
+impl ObjectSpec {
+    pub fn load(&self) -> Result<Mesh> {
+        match &self.source {
+            MeshSource::File { path, scale } => load_mesh(path, *scale),
+            MeshSource::Builtin(b) => Ok(b.mesh()),
+            MeshSource::InMemory(m) => Ok(m.as_ref().clone()),
+        }
+    }
+}
+
+/// `ycb/025_mug` -> `mug`: the id's last part without a leading number.
+fn category_from_id(id: &str) -> String {
+    let last = id.rsplit('/').next().unwrap_or(id);
+    let trimmed = last.trim_start_matches(|c: char| c.is_ascii_digit() || c == '_');
+    if trimmed.is_empty() { last } else { trimmed }.replace('_', " ")
+}

@@ -1,0 +1,431 @@
+//! `eval` as a library call: stream a grasp file, score grasps in parallel, write each
+//! result as it is ready and in input order (appended and flushed, so an interrupted
+//! run loses nothing and a rerun in the same folder resumes), then summarise.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::error::{Error, Result};
+use crate::evaluate::{EvalOptions, Evaluator, ENGINE};
+use crate::grasp::{GraspLine, GraspReader};
+use crate::hand::HandContext;
+use crate::mesh::hex;
+use crate::objects::ObjectSet;
+use crate::protocol::Protocol;
+use crate::results::{csv_row, GraspResult, CSV_COLUMNS, RESULT_SCHEMA};
+use crate::summary::{
+    summarize, MethodSummary, BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, SUMMARY_SCHEMA,
+};
+
+/// How a run reports progress and warnings; the command line draws bars, tests and
+/// libraries stay quiet.
+pub trait Progress: Sync {
+    /// `total` grasps in the input, `done` of them already scored by an earlier run.
+    fn start(&self, total: u64, done: u64);
+    fn advance(&self, n: u64);
+    fn warn(&self, message: &str);
+    fn finish(&self);
+}
+
+/// Reports nothing.
+pub struct Quiet;
+
+impl Progress for Quiet {
+    fn start(&self, _: u64, _: u64) {}
+    fn advance(&self, _: u64) {}
+    fn warn(&self, _: &str) {}
+    fn finish(&self) {}
+}
+
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Worker threads; results do not depend on it.
+    pub threads: usize,
+}
+
+/// The settings a run's results depend on; a resumed run must match them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunConfig {
+    pub schema: String,
+    pub version: String,
+    pub protocol: String,
+    pub objects: String,
+    pub grasps_sha256: String,
+    pub simulate: bool,
+    pub gravity_axis: String,
+    pub hand_model: Option<String>,
+    pub decomposition: sim::DecompositionParams,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RunSummary {
+    pub schema: String,
+    pub version: String,
+    pub protocol: serde_json::Value,
+    pub units: BTreeMap<String, String>,
+    pub simulation: serde_json::Value,
+    pub hand_model: String,
+    pub inputs: serde_json::Value,
+    pub n_grasps: usize,
+    pub n_failed: usize,
+    pub bootstrap: serde_json::Value,
+    pub methods: BTreeMap<String, MethodSummary>,
+    pub warnings: Vec<String>,
+}
+
+#[derive(Debug)]
+pub struct RunReport {
+    pub out_dir: PathBuf,
+    pub n_grasps: usize,
+    pub n_failed: usize,
+    /// Results kept from an earlier, interrupted run in the same folder.
+    pub n_resumed: usize,
+    pub summary: RunSummary,
+}
+
+const RUN_FILE: &str = "run.json";
+pub const JSONL_FILE: &str = "grasps.jsonl";
+pub const CSV_FILE: &str = "grasps.csv";
+pub const SUMMARY_FILE: &str = "summary.json";
+
+pub fn run(
+    objects: &ObjectSet,
+    grasps: &Path,
+    out_dir: &Path,
+    protocol: &'static Protocol,
+    options: EvalOptions,
+    run: &RunOptions,
+    progress: &dyn Progress,
+) -> Result<RunReport> {
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| Error::file(out_dir, format!("cannot create the output folder: {e}")))?;
+    let config = RunConfig {
+        schema: "graspbench.run/v1".into(),
+        version: crate::VERSION.into(),
+        protocol: protocol.name.into(),
+        objects: objects.source.clone(),
+        grasps_sha256: sha256_file(grasps)?,
+        simulate: options.simulate,
+        gravity_axis: options.gravity_axis.name(),
+        hand_model: options.hand_model.clone(),
+        decomposition: options.decomposition.clone(),
+    };
+    check_or_write_config(out_dir, &config)?;
+
+    let jsonl_path = out_dir.join(JSONL_FILE);
+    let csv_path = out_dir.join(CSV_FILE);
+    let kept = recover(&jsonl_path)?;
+    rewrite_csv(&csv_path, &kept)?;
+    let mut jsonl = OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&jsonl_path)
+        .map_err(|e| Error::file(&jsonl_path, e))?;
+    let mut csv = csv::Writer::from_writer(
+        OpenOptions::new()
+            .append(true)
+            .open(&csv_path)
+            .map_err(|e| Error::file(&csv_path, e))?,
+    );
+
+    let warnings = std::sync::Mutex::new(Vec::<String>::new());
+    let warn = |m: String| {
+        progress.warn(&m);
+        warnings.lock().unwrap().push(m);
+    };
+    let cache = sim::DecompositionCache::from_env();
+    let evaluator = Evaluator::new(objects, protocol, options.clone(), cache, &warn);
+    let ctx = HandContext {
+        grasp_dir: grasps.parent().map(Path::to_path_buf).unwrap_or_default(),
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(run.threads.max(1))
+        .build()
+        .map_err(|e| Error::input(format!("cannot start {} threads: {e}", run.threads)))?;
+
+    let total = count_records(grasps)?;
+    progress.start(total as u64, kept.len() as u64);
+    let mut reader = GraspReader::open(grasps)?;
+    let mut seen: HashMap<String, usize> = HashMap::new();
+    let mut results: Vec<GraspResult> = Vec::with_capacity(total);
+    // Results of the earlier run stand for the first input records; check that they do.
+    for old in kept {
+        let line = reader.next().transpose()?.ok_or_else(|| stale(out_dir))?;
+        if line.line != old.line {
+            return Err(stale(out_dir));
+        }
+        if let Ok(r) = &line.record {
+            seen.entry(r.id.clone()).or_insert(line.line);
+        }
+        results.push(light(old));
+    }
+    let n_resumed = results.len();
+    let chunk_size = (run.threads.max(1) * 8).max(16);
+    loop {
+        let chunk: Vec<GraspLine> = reader.by_ref().take(chunk_size).collect::<Result<_>>()?;
+        if chunk.is_empty() {
+            break;
+        }
+        // Duplicate ids are decided in input order, before the parallel part.
+        let dup: Vec<Option<usize>> = chunk
+            .iter()
+            .map(|l| match &l.record {
+                Ok(r) => match seen.get(&r.id) {
+                    Some(&first) => Some(first),
+                    None => {
+                        seen.insert(r.id.clone(), l.line);
+                        None
+                    }
+                },
+                Err(_) => None,
+            })
+            .collect();
+        let scored: Vec<GraspResult> = pool.install(|| {
+            chunk
+                .par_iter()
+                .zip(dup.par_iter())
+                .map(|(l, d)| score_line(&evaluator, &ctx, grasps, protocol, l, *d))
+                .collect()
+        });
+        for r in scored {
+            let mut line = serde_json::to_string(&r).expect("results serialise");
+            line.push('\n');
+            jsonl
+                .write_all(line.as_bytes())
+                .map_err(|e| Error::file(&jsonl_path, e))?;
+            csv.write_record(csv_row(&r))
+                .map_err(|e| Error::file(&csv_path, e))?;
+            results.push(light(r));
+        }
+        jsonl.flush().map_err(|e| Error::file(&jsonl_path, e))?;
+        csv.flush().map_err(|e| Error::file(&csv_path, e))?;
+        progress.advance(chunk.len() as u64);
+    }
+    progress.finish();
+
+    let summary = RunSummary {
+        schema: SUMMARY_SCHEMA.into(),
+        version: crate::VERSION.into(),
+        protocol: serde_json::to_value(protocol).expect("protocol serialises"),
+        units: units(),
+        simulation: if options.simulate {
+            serde_json::json!({
+                "engine": ENGINE,
+                "mode": protocol.sim,
+                "gravity_axis": if protocol.sim == crate::protocol::SimRule::Legacy { options.gravity_axis.name() } else { "all six".into() },
+                "legacy": format!("{:?}", sim::DropParams::legacy(options.gravity_axis.vector(crate::evaluate::GRAVITY))),
+                "strict": format!("{:?}", sim::DropParams::strict([0.0, crate::evaluate::GRAVITY, 0.0])),
+                "decomposition": options.decomposition,
+            })
+        } else {
+            serde_json::json!("off")
+        },
+        hand_model: options
+            .hand_model
+            .clone()
+            .unwrap_or_else(|| "per record".into()),
+        inputs: serde_json::json!({
+            "grasps": grasps.display().to_string(),
+            "grasps_sha256": config.grasps_sha256,
+            "objects": objects.source,
+            "object_set": objects.name,
+        }),
+        n_grasps: results.len(),
+        n_failed: results.iter().filter(|r| !r.is_ok()).count(),
+        bootstrap: serde_json::json!({"resamples": BOOTSTRAP_RESAMPLES, "seed": BOOTSTRAP_SEED, "interval": 0.95}),
+        methods: summarize(&results),
+        warnings: warnings.into_inner().unwrap(),
+    };
+    write_atomic(
+        &out_dir.join(SUMMARY_FILE),
+        &serde_json::to_vec_pretty(&summary).expect("summary serialises"),
+    )?;
+    Ok(RunReport {
+        out_dir: out_dir.to_path_buf(),
+        n_grasps: summary.n_grasps,
+        n_failed: summary.n_failed,
+        n_resumed,
+        summary,
+    })
+}
+
+fn score_line(
+    ev: &Evaluator,
+    ctx: &HandContext,
+    file: &Path,
+    protocol: &Protocol,
+    l: &GraspLine,
+    duplicate_of: Option<usize>,
+) -> GraspResult {
+    let here = format!("{}:{}", file.display(), l.line);
+    let mut r = GraspResult {
+        schema: RESULT_SCHEMA.into(),
+        version: crate::VERSION.into(),
+        protocol: protocol.name.into(),
+        id: format!("{here}"),
+        object: String::new(),
+        method: "unknown".into(),
+        line: l.line,
+        seed: None,
+        score: None,
+        status: String::new(),
+        figures: None,
+    };
+    let rec = match &l.record {
+        Ok(rec) => rec,
+        Err(e) => {
+            r.status = format!("{here}: {e}");
+            return r;
+        }
+    };
+    r.id = rec.id.clone();
+    r.object = rec.object.clone();
+    r.method = rec.method.clone();
+    r.seed = rec.seed;
+    r.score = rec.score;
+    if let Some(first) = duplicate_of {
+        r.status = format!(
+            "{here}: grasp `{}`: duplicate id (first on line {first}); ids must be unique",
+            rec.id
+        );
+        return r;
+    }
+    match ev.evaluate(rec, ctx) {
+        Ok(f) => {
+            r.status = "ok".into();
+            r.figures = Some(f);
+        }
+        Err(e) => r.status = format!("{here}: grasp `{}`: {e}", rec.id),
+    }
+    r
+}
+
+/// The part of a result the summary needs (drops the contact map).
+fn light(mut r: GraspResult) -> GraspResult {
+    if let Some(f) = &mut r.figures {
+        f.contact_vertices = None;
+    }
+    r
+}
+
+fn units() -> BTreeMap<String, String> {
+    [
+        ("max_depth_cm", "cm"),
+        ("mean_depth_cm", "cm"),
+        ("volume_cm3", "cm^3"),
+        ("contact", "fraction of grasps with contact (5 mm)"),
+        ("contact_2mm", "fraction of grasps with contact (2 mm)"),
+        ("contact_area_frac", "fraction of hand surface area"),
+        ("displacement_cm", "cm"),
+        ("sim_success", "fraction of grasps held (< 2 cm)"),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v.to_string()))
+    .collect()
+}
+
+fn stale(out_dir: &Path) -> Error {
+    Error::file(out_dir, "the results there do not match the grasp file (it changed since that run); use a new --out folder")
+}
+
+fn check_or_write_config(out_dir: &Path, config: &RunConfig) -> Result<()> {
+    let path = out_dir.join(RUN_FILE);
+    if path.exists() {
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::file(&path, e))?;
+        let old: RunConfig = serde_json::from_str(&text).map_err(|e| {
+            Error::file(
+                &path,
+                format!("unreadable run record ({e}); use a new --out folder"),
+            )
+        })?;
+        if &old != config {
+            return Err(Error::file(
+                out_dir,
+                format!(
+                    "holds results of another run (protocol `{}`, objects `{}`, graspbench {}); use a new --out folder, or delete it to start over",
+                    old.protocol, old.objects, old.version
+                ),
+            ));
+        }
+        return Ok(());
+    }
+    write_atomic(
+        &path,
+        &serde_json::to_vec_pretty(config).expect("config serialises"),
+    )
+}
+
+/// Complete, readable lines of an earlier run; a torn last line is cut off.
+fn recover(path: &Path) -> Result<Vec<GraspResult>> {
+    let Ok(file) = File::open(path) else {
+        return Ok(vec![]);
+    };
+    let mut reader = BufReader::new(file);
+    let mut kept = vec![];
+    let mut good_bytes = 0u64;
+    let mut buf = String::new();
+    loop {
+        buf.clear();
+        let n = reader
+            .read_line(&mut buf)
+            .map_err(|e| Error::file(path, e))?;
+        if n == 0 || !buf.ends_with('\n') {
+            break;
+        }
+        match serde_json::from_str::<GraspResult>(&buf) {
+            Ok(r) => kept.push(r),
+            Err(_) => break,
+        }
+        good_bytes += n as u64;
+    }
+    let file = OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(|e| Error::file(path, e))?;
+    file.set_len(good_bytes).map_err(|e| Error::file(path, e))?;
+    Ok(kept)
+}
+
+fn rewrite_csv(path: &Path, results: &[GraspResult]) -> Result<()> {
+    let mut w = csv::Writer::from_path(path).map_err(|e| Error::file(path, e))?;
+    w.write_record(CSV_COLUMNS)
+        .map_err(|e| Error::file(path, e))?;
+    for r in results {
+        w.write_record(csv_row(r))
+            .map_err(|e| Error::file(path, e))?;
+    }
+    w.flush().map_err(|e| Error::file(path, e))
+}
+
+fn count_records(path: &Path) -> Result<usize> {
+    let f = File::open(path)
+        .map_err(|e| Error::file(path, format!("cannot open the grasp file: {e}")))?;
+    let mut n = 0;
+    for line in BufReader::new(f).lines() {
+        if !line.map_err(|e| Error::file(path, e))?.trim().is_empty() {
+            n += 1;
+        }
+    }
+    Ok(n)
+}
+
+fn sha256_file(path: &Path) -> Result<String> {
+    let mut f = File::open(path)
+        .map_err(|e| Error::file(path, format!("cannot open the grasp file: {e}")))?;
+    let mut h = Sha256::new();
+    std::io::copy(&mut f, &mut h).map_err(|e| Error::file(path, e))?;
+    Ok(hex(&h.finalize()))
+}
+
+/// Writes via a temporary file and a rename, so a reader never sees half a file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes).map_err(|e| Error::file(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::file(path, e))
+}

@@ -1,0 +1,92 @@
+//! Per-object work, done once and shared by every grasp of the object (and by every
+//! thread): search trees, inside-test structures, surface samples, the rigid body.
+//! Each part is built on first use, so a protocol pays only for what it reads.
+
+use std::sync::{Arc, OnceLock};
+
+use crate::geometry::parity::RAY_DIRECTION;
+use crate::geometry::voxel::subdivide_to_size;
+use crate::geometry::{ParityMesh, SurfaceMesh, WindingMesh};
+use crate::mesh::{Mesh, Vec3};
+use crate::objects::ObjectSpec;
+
+pub struct PreparedObject {
+    pub id: String,
+    pub mesh: Mesh,
+    pub watertight: bool,
+    pub surface: SurfaceMesh,
+    pub vertex_mean: Vec3,
+    parity: OnceLock<ParityMesh>,
+    winding: OnceLock<WindingMesh>,
+    shell: OnceLock<(f64, Result<Vec<Vec3>, String>)>,
+    body: OnceLock<Result<Arc<sim::ObjectBody>, String>>,
+}
+
+impl PreparedObject {
+    pub fn new(spec: &ObjectSpec) -> crate::error::Result<PreparedObject> {
+        let mesh = spec.load()?;
+        let what = format!("object `{}`", spec.id);
+        mesh.validate(&what)?;
+        Ok(PreparedObject {
+            id: spec.id.clone(),
+            watertight: mesh.is_watertight(),
+            surface: SurfaceMesh::new(&mesh, &what)?,
+            vertex_mean: mesh.vertex_mean(),
+            mesh,
+            parity: OnceLock::new(),
+            winding: OnceLock::new(),
+            shell: OnceLock::new(),
+            body: OnceLock::new(),
+        })
+    }
+
+    /// Parity structure for the protocol's ray direction in the object's own frame
+    /// (valid for grasps whose object rotation is the identity).
+    pub fn parity(&self) -> &ParityMesh {
+        self.parity
+            .get_or_init(|| ParityMesh::new(&self.mesh, RAY_DIRECTION))
+    }
+
+    pub fn winding(&self) -> &WindingMesh {
+        self.winding.get_or_init(|| WindingMesh::new(&self.mesh))
+    }
+
+    /// The surface subdivided to edges <= pitch / 2 (object frame).
+    pub fn shell_points(&self, pitch: f64) -> Result<&[Vec3], String> {
+        let (p, pts) = self.shell.get_or_init(|| {
+            (
+                pitch,
+                subdivide_to_size(&self.mesh, pitch / 2.0)
+                    .map_err(|e| format!("object `{}`: {e}", self.id)),
+            )
+        });
+        assert_eq!(*p, pitch, "one surface pitch per run");
+        pts.as_deref().map_err(Clone::clone)
+    }
+
+    /// The enclosed volume when the mesh is watertight and outward-facing (m^3).
+    pub fn closed_volume(&self) -> Option<f64> {
+        let v = self.mesh.signed_volume();
+        (self.watertight && v > 0.0).then_some(v)
+    }
+
+    /// The object as a rigid body from its (cached) convex decomposition.
+    pub fn body(
+        &self,
+        cache: &sim::DecompositionCache,
+        params: &sim::DecompositionParams,
+    ) -> Result<Arc<sim::ObjectBody>, String> {
+        self.body
+            .get_or_init(|| {
+                let (decomp, _) = cache
+                    .get_or_compute(&self.mesh.vertices, &self.mesh.faces, params)
+                    .map_err(|e| {
+                        format!("object `{}`: convex decomposition failed: {e}", self.id)
+                    })?;
+                sim::ObjectBody::new(&decomp, self.vertex_mean, self.closed_volume())
+                    .map(Arc::new)
+                    .map_err(|e| format!("object `{}`: {e}", self.id))
+            })
+            .clone()
+    }
+}

@@ -1,0 +1,130 @@
+//! Named protocols: each published evaluation is a fixed set of parameters, and adding
+//! one is a new entry in [`PROTOCOLS`], not new plumbing. Definitions:
+//! `shared/PROTOCOLS.md` and `docs/protocols.md`.
+
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InsideTest {
+    /// ObMan/GraspTTA ray parity (wrong on open and self-intersecting meshes).
+    Parity,
+    /// Generalized winding number >= 0.5.
+    WindingNumber,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HandFaces {
+    /// The faces as published (MANO: open at the wrist).
+    Open,
+    /// Watertight (MANO: with the wrist cap).
+    Closed,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(tag = "method", rename_all = "snake_case")]
+pub enum VolumeRule {
+    /// Object surface voxels (subdivide to pitch/2, round to the grid) inside the hand.
+    SurfaceShell { pitch_m: f64, hand: HandFaces },
+    /// Every grid point inside both meshes.
+    Filled { pitch_m: f64, hand: HandFaces },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SimRule {
+    /// GraspTTA/ObMan `run_simulation`: 35 steps, 1 kg, one gravity axis.
+    Legacy,
+    /// 1 s under each of the six axis directions, density 500 kg/m^3.
+    Strict,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Protocol {
+    pub name: &'static str,
+    pub summary: &'static str,
+    /// Inside test for hand vertices against the object and for volume points.
+    pub inside: InsideTest,
+    pub volume: VolumeRule,
+    /// A hand vertex is in contact when inside the object or this close (m).
+    pub contact_m: f64,
+    /// A second, tighter contact threshold reported as `contact_2mm` (m).
+    pub contact_tight_m: Option<f64>,
+    /// Faces of the hand that the drop test collides with.
+    pub sim_hand: HandFaces,
+    pub sim: SimRule,
+    /// Keep the per-vertex contact map in the JSONL (for plots).
+    pub keep_contact_map: bool,
+}
+
+/// Every protocol this build knows, in the order the docs list them.
+pub const PROTOCOLS: &[Protocol] = &[
+    Protocol {
+        name: "strict",
+        summary: "graspbench's corrected protocol: closed hand, winding-number inside test, filled 1 mm voxels, six-direction 1 s drop test",
+        inside: InsideTest::WindingNumber,
+        volume: VolumeRule::Filled { pitch_m: 0.001, hand: HandFaces::Closed },
+        contact_m: 0.005,
+        contact_tight_m: Some(0.002),
+        sim_hand: HandFaces::Closed,
+        sim: SimRule::Strict,
+        keep_contact_map: true,
+    },
+    Protocol {
+        name: "grasptta",
+        summary: "GraspTTA/ObMan code: parity inside test, 5 mm object-surface voxels inside the open hand, 35-step legacy drop",
+        inside: InsideTest::Parity,
+        volume: VolumeRule::SurfaceShell { pitch_m: 0.005, hand: HandFaces::Open },
+        contact_m: 0.005,
+        contact_tight_m: None,
+        sim_hand: HandFaces::Open,
+        sim: SimRule::Legacy,
+        keep_contact_map: false,
+    },
+    Protocol {
+        name: "obman",
+        summary: "ObMan code: as grasptta with the closed (wrist-capped) hand for the volume; reported in cm and cm^3",
+        inside: InsideTest::Parity,
+        volume: VolumeRule::SurfaceShell { pitch_m: 0.005, hand: HandFaces::Closed },
+        contact_m: 0.005,
+        contact_tight_m: None,
+        sim_hand: HandFaces::Open,
+        sim: SimRule::Legacy,
+        keep_contact_map: false,
+    },
+    Protocol {
+        name: "ghop",
+        summary: "our reading of G-HOP Tab. 2: grasptta's maxD, vol, disp, ratio plus avgD and contact area fraction",
+        inside: InsideTest::Parity,
+        volume: VolumeRule::SurfaceShell { pitch_m: 0.005, hand: HandFaces::Open },
+        contact_m: 0.005,
+        contact_tight_m: None,
+        sim_hand: HandFaces::Open,
+        sim: SimRule::Legacy,
+        keep_contact_map: false,
+    },
+];
+
+/// Protocols documented in PROTOCOLS.md that this build does not compute yet.
+const PLANNED: &[&str] = &["halo", "oakink"];
+
+pub fn by_name(name: &str) -> Result<&'static Protocol> {
+    if let Some(p) = PROTOCOLS.iter().find(|p| p.name == name) {
+        return Ok(p);
+    }
+    let known: Vec<&str> = PROTOCOLS.iter().map(|p| p.name).collect();
+    if PLANNED.contains(&name) {
+        return Err(Error::input(format!(
+            "protocol `{name}` is not implemented in graspbench {} yet; available: {}",
+            crate::VERSION,
+            known.join(", ")
+        )));
+    }
+    Err(Error::input(format!(
+        "unknown protocol `{name}`; available: {}",
+        known.join(", ")
+    )))
+}

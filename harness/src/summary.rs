@@ -1,0 +1,235 @@
+//! Aggregation: per method and figure, mean, std, median, min, max, n, n_failed and a
+//! 95% bootstrap interval of the mean with a fixed seed, so the same results give the
+//! same summary bytes.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::results::GraspResult;
+
+pub const SUMMARY_SCHEMA: &str = "graspbench.summary/v1";
+/// Bootstrap resamples and seed: part of the definition of the interval.
+pub const BOOTSTRAP_RESAMPLES: usize = 1000;
+pub const BOOTSTRAP_SEED: u64 = 0x6772_6173_7062_656e;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Stats {
+    pub mean: Option<f64>,
+    /// Sample standard deviation (n - 1); 0 for a single value.
+    pub std: Option<f64>,
+    pub median: Option<f64>,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    pub n: usize,
+    /// Grasps whose figure could not be computed (bad input, failed simulation).
+    pub n_failed: usize,
+    /// 95% percentile-bootstrap interval of the mean.
+    pub ci95: Option<[f64; 2]>,
+}
+
+/// The figures a summary aggregates, with how to read each from a result.
+pub const FIGURES: &[(&str, fn(&GraspResult) -> Option<f64>)] = &[
+    ("max_depth_cm", |r| {
+        r.figures.as_ref().map(|f| f.max_depth_cm)
+    }),
+    ("mean_depth_cm", |r| {
+        r.figures.as_ref().map(|f| f.mean_depth_cm)
+    }),
+    ("volume_cm3", |r| r.figures.as_ref().map(|f| f.volume_cm3)),
+    ("contact", |r| {
+        r.figures.as_ref().map(|f| f.contact as u8 as f64)
+    }),
+    ("contact_2mm", |r| {
+        r.figures
+            .as_ref()
+            .and_then(|f| f.contact_2mm)
+            .map(|c| c as u8 as f64)
+    }),
+    ("contact_area_frac", |r| {
+        r.figures.as_ref().map(|f| f.contact_area_frac)
+    }),
+    ("displacement_cm", |r| {
+        r.figures.as_ref().and_then(|f| f.displacement_cm)
+    }),
+    ("sim_success", |r| {
+        r.figures
+            .as_ref()
+            .and_then(|f| f.sim.as_ref())
+            .and_then(|s| s.success)
+            .map(|b| b as u8 as f64)
+    }),
+];
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MethodSummary {
+    pub n_grasps: usize,
+    pub n_failed: usize,
+    /// Grasps whose drop test failed (scored 10 cm under legacy rules).
+    pub n_sim_failed: usize,
+    pub figures: BTreeMap<String, Stats>,
+}
+
+/// Per method (sorted by name). A figure no grasp has (e.g. `contact_2mm` outside
+/// `strict`, `displacement_cm` with the drop test off) is left out.
+pub fn summarize(results: &[GraspResult]) -> BTreeMap<String, MethodSummary> {
+    let mut by_method: BTreeMap<String, Vec<&GraspResult>> = BTreeMap::new();
+    for r in results {
+        by_method.entry(r.method.clone()).or_default().push(r);
+    }
+    by_method
+        .into_iter()
+        .map(|(m, rs)| {
+            let mut figures = BTreeMap::new();
+            for (name, get) in FIGURES {
+                let values: Vec<f64> = rs.iter().filter_map(|r| get(r)).collect();
+                if values.is_empty() && rs.iter().any(|r| r.is_ok()) && figure_absent(name, &rs) {
+                    continue;
+                }
+                let mut s = stats(&values);
+                s.n_failed = rs.len() - values.len();
+                figures.insert(name.to_string(), s);
+            }
+            let n_sim_failed = rs
+                .iter()
+                .filter(|r| {
+                    r.figures
+                        .as_ref()
+                        .and_then(|f| f.sim.as_ref())
+                        .is_some_and(|s| s.failed)
+                })
+                .count();
+            let summary = MethodSummary {
+                n_grasps: rs.len(),
+                n_failed: rs.iter().filter(|r| !r.is_ok()).count(),
+                n_sim_failed,
+                figures,
+            };
+            (m, summary)
+        })
+        .collect()
+}
+
+/// True when no successful grasp could have had this figure (not part of the run).
+fn figure_absent(name: &str, rs: &[&GraspResult]) -> bool {
+    let ok = rs.iter().filter_map(|r| r.figures.as_ref());
+    match name {
+        "contact_2mm" => ok.clone().all(|f| f.contact_2mm.is_none()),
+        "displacement_cm" | "sim_success" => ok.clone().all(|f| f.sim.is_none()),
+        _ => false,
+    }
+}
+
+pub fn stats(values: &[f64]) -> Stats {
+    let n = values.len();
+    if n == 0 {
+        return Stats {
+            mean: None,
+            std: None,
+            median: None,
+            min: None,
+            max: None,
+            n: 0,
+            n_failed: 0,
+            ci95: None,
+        };
+    }
+    let mean = values.iter().sum::<f64>() / n as f64;
+    let std = if n > 1 {
+        (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+    } else {
+        0.0
+    };
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let median = if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
+    };
+    Stats {
+        mean: Some(mean),
+        std: Some(std),
+        median: Some(median),
+        min: Some(sorted[0]),
+        max: Some(sorted[n - 1]),
+        n,
+        n_failed: 0,
+        ci95: Some(bootstrap_ci(values, BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED)),
+    }
+}
+
+/// Percentile bootstrap of the mean: 2.5th and 97.5th percentiles of the resampled
+/// means (linear interpolation between order statistics).
+pub fn bootstrap_ci(values: &[f64], resamples: usize, seed: u64) -> [f64; 2] {
+    let n = values.len();
+    let mut rng = SplitMix64(seed);
+    let mut means: Vec<f64> = (0..resamples)
+        .map(|_| (0..n).map(|_| values[rng.below(n)]).sum::<f64>() / n as f64)
+        .collect();
+    means.sort_by(f64::total_cmp);
+    [quantile(&means, 0.025), quantile(&means, 0.975)]
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let pos = q * (sorted.len() - 1) as f64;
+    let (i, frac) = (pos.floor() as usize, pos - pos.floor());
+    if i + 1 < sorted.len() {
+        sorted[i] + frac * (sorted[i + 1] - sorted[i])
+    } else {
+        sorted[i]
+    }
+}
+
+/// A small, explicit generator, so the interval never depends on a crate's version.
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    fn below(&mut self, n: usize) -> usize {
+        ((self.next() as u128 * n as u128) >> 64) as usize
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stats_of_known_values() {
+        let s = stats(&[1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(s.mean, Some(2.5));
+        assert_eq!(s.median, Some(2.5));
+        assert!((s.std.unwrap() - (5.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        let [lo, hi] = s.ci95.unwrap();
+        assert!(lo < 2.5 && hi > 2.5 && lo >= 1.0 && hi <= 4.0);
+    }
+
+    /// The interval of a large normal-ish sample is close to mean +- 1.96 sigma/sqrt(n).
+    #[test]
+    fn bootstrap_matches_normal_theory() {
+        let mut rng = SplitMix64(1);
+        let v: Vec<f64> = (0..2000)
+            .map(|_| {
+                (0..12)
+                    .map(|_| rng.next() as f64 / u64::MAX as f64)
+                    .sum::<f64>()
+                    - 6.0
+            })
+            .collect();
+        let s = stats(&v);
+        let half = 1.96 * s.std.unwrap() / (v.len() as f64).sqrt();
+        let [lo, hi] = s.ci95.unwrap();
+        assert!(
+            ((hi - lo) / 2.0 - half).abs() < 0.15 * half,
+            "{lo} {hi} {half}"
+        );
+    }
+}

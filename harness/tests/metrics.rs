@@ -1,0 +1,209 @@
+//! Geometry metrics against independently derived values: analytic caps and volumes,
+//! lattice counts, and the two inside tests against each other.
+
+mod common;
+
+use std::f64::consts::PI;
+
+use common::{score, score_posed, translated};
+use harness::geometry::parity::RAY_DIRECTION;
+use harness::geometry::{ParityMesh, WindingMesh};
+use harness::mesh::{dot, norm, Mesh};
+use harness::pose::Pose;
+use harness::primitives::{cuboid, icosphere, mug, tessellated_box, torus};
+
+const R: f64 = 0.05;
+const H: f64 = 0.0088;
+
+/// A 2 cm slab whose face cuts `h` deep into a sphere of radius R centred at the origin.
+fn slab(h: f64) -> Mesh {
+    translated(
+        tessellated_box([0.02, 0.12, 0.12], 0.002),
+        [R - h + 0.01, 0.0, 0.0],
+    )
+}
+
+#[test]
+fn sphere_cap_depth_matches_geometry() {
+    let f = score("grasptta", icosphere(R, 5), slab(H), false);
+    // The deepest slab vertex is the face centre, H below the sphere's surface.
+    assert!(
+        (f.max_depth_cm - H * 100.0).abs() < 0.02,
+        "{}",
+        f.max_depth_cm
+    );
+    // Mean over the face-grid vertices inside the sphere of R - |p|, from the formula.
+    let face = slab(H);
+    let depths: Vec<f64> = face
+        .vertices
+        .iter()
+        .map(|p| R - norm(*p))
+        .filter(|d| *d > 0.0)
+        .collect();
+    let want = depths.iter().sum::<f64>() / depths.len() as f64;
+    assert!(
+        (f.mean_depth_cm - want * 100.0).abs() < 0.02,
+        "{} vs {}",
+        f.mean_depth_cm,
+        want * 100.0
+    );
+    assert!(f.contact);
+}
+
+/// Voxel centres ((i + 1/2) mm) of the true sphere cap, counted by formula.
+fn cap_lattice_count(pitch: f64) -> usize {
+    let n = (R / pitch).ceil() as i64 + 1;
+    let c = |i: i64| (i as f64 + 0.5) * pitch;
+    let mut count = 0;
+    for i in -n..n {
+        for j in -n..n {
+            for k in -n..n {
+                let (x, y, z) = (c(i), c(j), c(k));
+                if x >= R - H && x * x + y * y + z * z <= R * R {
+                    count += 1;
+                }
+            }
+        }
+    }
+    count
+}
+
+#[test]
+fn filled_volume_matches_the_sphere_cap() {
+    let cap = PI * H * H * (3.0 * R - H) / 3.0 * 1e6; // 11.45 cm^3
+    let strict = score("strict", icosphere(R, 5), slab(H), false);
+    // Exact per voxel centre: the count the formula gives for the true sphere, up to
+    // the few centres within the icosphere's 6 um of the sphere.
+    let lattice = cap_lattice_count(0.001) as f64 * 1e-3;
+    assert!(
+        (strict.volume_cm3 - lattice).abs() < 0.1,
+        "filled {} vs lattice {lattice}",
+        strict.volume_cm3
+    );
+    // And within a half-voxel layer of the cap's cross-section (pi a^2 x 0.5 mm = 6%) of the volume.
+    assert!(
+        (strict.volume_cm3 - cap).abs() < 0.06 * cap,
+        "filled {} vs cap {cap}",
+        strict.volume_cm3
+    );
+    // The surface-shell count of grasptta is biased high on the same overlap.
+    let shell = score("grasptta", icosphere(R, 5), slab(H), false);
+    assert!(
+        shell.volume_cm3 > 1.2 * cap,
+        "shell {} vs cap {cap}",
+        shell.volume_cm3
+    );
+}
+
+/// A hand box enclosing the whole object: the filled count is the object's volume.
+#[test]
+fn filled_volume_of_enclosed_objects_is_their_volume() {
+    let big = tessellated_box([0.3, 0.3, 0.3], 0.05);
+    for (name, obj) in [
+        ("sphere", icosphere(0.04, 4)),
+        ("torus", torus(0.04, 0.015, 96, 32)),
+        ("mug", mug(96)),
+    ] {
+        let want = obj.signed_volume() * 1e6;
+        let f = score("strict", obj, big.clone(), false);
+        assert!(
+            (f.volume_cm3 - want).abs() < 0.01 * want,
+            "{name}: {} vs {want}",
+            f.volume_cm3
+        );
+    }
+}
+
+/// Surface voxels of a grid-aligned 6 x 5 x 10 cm box at 5 mm are the lattice points
+/// on its surface: 13*11*21 - 11*9*19 = 1122, all inside an enclosing hand.
+#[test]
+fn shell_volume_counts_the_surface_lattice() {
+    let f = score(
+        "grasptta",
+        cuboid([0.06, 0.05, 0.10]),
+        tessellated_box([0.3, 0.3, 0.3], 0.05),
+        false,
+    );
+    assert!(
+        (f.volume_cm3 - 1122.0 * 0.125).abs() < 1e-9,
+        "{}",
+        f.volume_cm3
+    );
+}
+
+/// Rigid motions of the whole scene do not change depth or the filled volume.
+#[test]
+fn object_pose_is_applied() {
+    let base = score("strict", icosphere(R, 4), slab(H), false);
+    let pose = Pose {
+        rotation: Pose::rotation_from_axis_angle([0.3, -0.5, 0.2]),
+        translation: [0.01, -0.02, 0.03],
+    };
+    // Put the object where the pose says and the hand likewise: same figures.
+    let hand = slab(H).map_vertices(|p| pose.apply(*p));
+    let moved = score_posed("strict", icosphere(R, 4), &pose, hand, false);
+    assert!((moved.max_depth_cm - base.max_depth_cm).abs() < 1e-6);
+    // The voxel grid turns with the hand frame: equal up to voxel rounding.
+    assert!((moved.volume_cm3 - base.volume_cm3).abs() < 0.1 * base.volume_cm3);
+    assert_eq!(moved.n_contact, base.n_contact);
+}
+
+#[test]
+fn no_overlap_no_penetration() {
+    let f = score("strict", icosphere(R, 4), slab(-0.003), false);
+    assert_eq!((f.max_depth_cm, f.volume_cm3, f.n_inside), (0.0, 0.0, 0));
+    assert!(f.contact, "3 mm away is contact at 5 mm");
+    assert_eq!(f.contact_2mm, Some(false), "but not at 2 mm");
+    let far = score("grasptta", icosphere(R, 4), slab(-0.02), false);
+    assert!(!far.contact && far.contact_area_frac == 0.0);
+}
+
+fn rng(seed: u64) -> impl FnMut() -> f64 {
+    let mut s = seed;
+    move || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+}
+
+#[test]
+fn inside_tests_agree_on_closed_meshes() {
+    for m in [torus(0.05, 0.02, 48, 24), mug(64), icosphere(0.05, 3)] {
+        let (p, w) = (ParityMesh::new(&m, RAY_DIRECTION), WindingMesh::new(&m));
+        let mut r = rng(3);
+        for _ in 0..4000 {
+            let q = [r() * 0.2, r() * 0.2, r() * 0.2 + 0.04];
+            assert_eq!(p.contains(q), w.contains(q), "{q:?}");
+        }
+    }
+}
+
+/// A sphere with a hole where the parity ray leaves it: the ray escapes, so parity
+/// says outside; the winding number (about 0.95) still says inside.
+#[test]
+fn inside_tests_differ_on_an_open_mesh() {
+    let full = icosphere(0.05, 3);
+    let d = RAY_DIRECTION.map(|c| c / norm(RAY_DIRECTION));
+    let faces = full
+        .faces
+        .iter()
+        .copied()
+        .filter(|f| {
+            let c = [0, 1, 2]
+                .map(|k| f.iter().map(|&i| full.vertices[i as usize][k]).sum::<f64>() / 3.0);
+            dot(c, d) / norm(c) < 0.95
+        })
+        .collect();
+    let open = Mesh::new(full.vertices.clone(), faces);
+    assert!(!open.is_watertight());
+    let (p, w) = (
+        ParityMesh::new(&open, RAY_DIRECTION),
+        WindingMesh::new(&open),
+    );
+    let centre = [0.001, -0.002, 0.0005];
+    assert!(!p.contains(centre));
+    assert!(w.contains(centre));
+    assert!((w.winding_number_exact(centre) - (1.0 - 0.5 * (1.0 - 0.95))).abs() < 0.02);
+}

@@ -1,0 +1,100 @@
+//! Convex decomposition of an object mesh with parry's VHACD.
+//!
+//! A dynamic body needs convex pieces: rapier (like bullet) cannot collide two concave
+//! triangle meshes robustly, and the hand is already the concave one.
+
+use parry3d::transformation::vhacd::{VHACDParameters, VHACD};
+use parry3d::transformation::voxelization::FillMode;
+use serde::{Deserialize, Serialize};
+
+use crate::{mesh, SimError};
+
+/// Parameters of parry's VHACD. All of them are part of the cache key, since each one
+/// changes the hulls.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct DecompositionParams {
+    /// Voxels along the longest side of the mesh's bounding box.
+    pub resolution: u32,
+    /// Largest concavity (volume deviation, relative to the first hull) a part may keep.
+    pub concavity: f32,
+    /// Largest number of hulls.
+    pub max_hulls: u32,
+    /// Bias toward cutting along symmetry planes.
+    pub alpha: f32,
+    /// Bias toward cutting along revolution axes.
+    pub beta: f32,
+    /// Granularity of the search for the best cutting plane.
+    pub plane_downsampling: u32,
+    /// Precision of the hulls computed during the plane search.
+    pub convex_hull_downsampling: u32,
+    /// Approximate the hulls during the plane search (faster, slightly different cuts).
+    pub convex_hull_approximation: bool,
+}
+
+impl Default for DecompositionParams {
+    /// parry's own defaults: resolution 64, concavity 0.01, up to 1024 hulls, alpha = beta
+    /// = 0.05, down-sampling 4 / 4, approximate hulls during the search. The voxel fill is
+    /// always parry's default flood fill without cavity detection.
+    fn default() -> Self {
+        let p = VHACDParameters::default();
+        Self {
+            resolution: p.resolution,
+            concavity: p.concavity,
+            max_hulls: p.max_convex_hulls,
+            alpha: p.alpha,
+            beta: p.beta,
+            plane_downsampling: p.plane_downsampling,
+            convex_hull_downsampling: p.convex_hull_downsampling,
+            convex_hull_approximation: p.convex_hull_approximation,
+        }
+    }
+}
+
+impl DecompositionParams {
+    fn to_parry(&self) -> VHACDParameters {
+        VHACDParameters {
+            resolution: self.resolution,
+            concavity: self.concavity,
+            max_convex_hulls: self.max_hulls,
+            alpha: self.alpha,
+            beta: self.beta,
+            plane_downsampling: self.plane_downsampling,
+            convex_hull_downsampling: self.convex_hull_downsampling,
+            convex_hull_approximation: self.convex_hull_approximation,
+            fill_mode: FillMode::default(),
+        }
+    }
+}
+
+/// Convex pieces of an object, in the object mesh's own coordinates (metres): each hull
+/// is the vertex list of a convex polyhedron.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Decomposition {
+    /// The hulls' vertices.
+    pub hulls: Vec<Vec<[f32; 3]>>,
+}
+
+/// Decomposes a triangle mesh into convex hulls. The hulls are "exact": built from the
+/// mesh's triangles clipped to each part, not from voxel centres, so they hug the surface.
+/// Deterministic: the same mesh and parameters give the same hulls, bit for bit.
+pub fn decompose(
+    vertices: &[[f64; 3]],
+    faces: &[[u32; 3]],
+    params: &DecompositionParams,
+) -> Result<Decomposition, SimError> {
+    let (points, indices) = mesh::to_parry("object", vertices, faces)?;
+    let vhacd = VHACD::decompose(&params.to_parry(), &points, &indices, true);
+    let hulls: Vec<Vec<[f32; 3]>> = vhacd
+        .compute_exact_convex_hulls(&points, &indices)
+        .into_iter()
+        // A part whose points are coplanar has no triangles: no volume to collide with.
+        .filter(|(_, triangles)| !triangles.is_empty())
+        .map(|(hull, _)| hull.iter().map(|p| p.to_array()).collect())
+        .collect();
+    if hulls.is_empty() {
+        return Err(SimError::NoHull {
+            resolution: params.resolution,
+        });
+    }
+    Ok(Decomposition { hulls })
+}

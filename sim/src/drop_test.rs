@@ -1,0 +1,276 @@
+//! The drop test: the object, placed in the scene, falls under gravity onto the static
+//! hand; how far it moves says whether the grasp holds it.
+
+use rapier3d::math::{Matrix, Pose, Rotation, Vector};
+use rapier3d::prelude::{
+    CoefficientCombineRule, ColliderBuilder, IntegrationParameters, PhysicsWorld, RigidBodyBuilder,
+    RigidBodyHandle,
+};
+
+use crate::{ObjectBody, SimError, StaticHand};
+
+/// How the object's mass and centre of mass are chosen.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Mass {
+    /// A fixed mass with the centre of mass at the mean of the object's vertices, as
+    /// pybullet's base frame in the legacy code (which uses 1 kg).
+    Fixed {
+        /// The mass.
+        kg: f64,
+    },
+    /// Density times volume, centre of mass at the hulls' volume centroid (`strict`: 500).
+    Density {
+        /// The density.
+        kg_per_m3: f64,
+    },
+}
+
+/// Everything that defines one drop, besides the bodies and the placement.
+///
+/// Friction and restitution combine by product, as in bullet (friction 3 on both sides
+/// acts as 9; restitution 0.5 against the hand's 0 acts as 0).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DropParams {
+    /// Time step (s).
+    pub dt: f64,
+    /// Number of time steps.
+    pub steps: u32,
+    /// Integration substeps per step (rapier's `num_solver_iterations`). 1 integrates once
+    /// per step, as bullet does, so a free fall moves exactly g dt^2 n(n+1)/2.
+    pub substeps: u32,
+    /// Velocity (PGS) iterations per substep: bullet's `numSolverIterations`, given to
+    /// rapier as `num_internal_pgs_iterations`.
+    pub solver_iterations: u32,
+    /// Gravity (m/s^2) in the scene frame.
+    pub gravity: [f64; 3],
+    /// The object's mass model.
+    pub mass: Mass,
+    /// Friction coefficient of the hand.
+    pub friction_hand: f64,
+    /// Friction coefficient of the object.
+    pub friction_object: f64,
+    /// Restitution of the hand.
+    pub restitution_hand: f64,
+    /// Restitution of the object.
+    pub restitution_object: f64,
+}
+
+impl DropParams {
+    /// GraspTTA/ObMan `run_simulation`: 35 steps of 1/240 s, 150 solver iterations, 1 kg
+    /// with the centre of mass at the vertex mean, friction 3 / 3, restitution 0 (hand) /
+    /// 0.5 (object).
+    pub fn legacy(gravity: [f64; 3]) -> Self {
+        Self {
+            dt: 1.0 / 240.0,
+            steps: 35,
+            substeps: 1,
+            solver_iterations: 150,
+            gravity,
+            mass: Mass::Fixed { kg: 1.0 },
+            friction_hand: 3.0,
+            friction_object: 3.0,
+            restitution_hand: 0.0,
+            restitution_object: 0.5,
+        }
+    }
+
+    /// graspbench's `strict` drop: 1 s (240 steps of 1/240 s), density 500 kg/m^3, the
+    /// legacy friction and restitution. STRICT_ITERATIONS_DOC
+    pub fn strict(gravity: [f64; 3]) -> Self {
+        Self {
+            steps: 240,
+            solver_iterations: STRICT_SOLVER_ITERATIONS,
+            mass: Mass::Density { kg_per_m3: 500.0 },
+            ..Self::legacy(gravity)
+        }
+    }
+
+    fn validate(&self) -> Result<(), SimError> {
+        let bad = |what: String| Err(SimError::InvalidInput(what));
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return bad(format!("time step {} s is not positive", self.dt));
+        }
+        if self.substeps == 0 || self.solver_iterations == 0 {
+            return bad("substeps and solver iterations must be at least 1".into());
+        }
+        if !self.gravity.iter().all(|g| g.is_finite()) {
+            return bad(format!("gravity {:?} is not finite", self.gravity));
+        }
+        let mass = match self.mass {
+            Mass::Fixed { kg } => kg,
+            Mass::Density { kg_per_m3 } => kg_per_m3,
+        };
+        if !(mass.is_finite() && mass > 0.0) {
+            return bad(format!("mass model {:?} is not positive", self.mass));
+        }
+        let coefficients = [
+            self.friction_hand,
+            self.friction_object,
+            self.restitution_hand,
+            self.restitution_object,
+        ];
+        if !coefficients.iter().all(|c| c.is_finite() && *c >= 0.0) {
+            return bad(format!(
+                "friction / restitution {coefficients:?} must be finite and non-negative"
+            ));
+        }
+        Ok(())
+    }
+}
+
+const STRICT_SOLVER_ITERATIONS: u32 = 150;
+
+/// How the object moved.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DropResult {
+    /// Distance (m) the reference point moved: the centre of mass, i.e. the vertex mean
+    /// under [`Mass::Fixed`] (the body origin of the legacy code) and the hulls' centroid
+    /// under [`Mass::Density`].
+    pub translation_m: f64,
+    /// Angle (rad, in [0, pi]) of the rotation between the initial and the final pose.
+    pub rotation_rad: f64,
+    /// Final minus initial position of the reference point (m, scene frame).
+    pub final_offset: [f64; 3],
+}
+
+/// Drops the object, placed by `object_rotation` (row-major 3x3, a proper rotation) and
+/// `object_translation` (object mesh frame -> scene frame: x' = R x + t), onto the static
+/// hand under gravity for the given steps. Deterministic: a fresh single-threaded world per
+/// call, so the same inputs give the same bits.
+pub fn drop_test(
+    hand: &StaticHand,
+    object: &ObjectBody,
+    object_rotation: [[f64; 3]; 3],
+    object_translation: [f64; 3],
+    params: &DropParams,
+) -> Result<DropResult, SimError> {
+    params.validate()?;
+    let pose = body_pose(object, object_rotation, object_translation)?;
+    let (mut world, body) = scene(hand, object, pose, params);
+    let local_com = world.bodies[body].local_center_of_mass();
+    for step in 1..=params.steps {
+        world.step();
+        if !world.quarantine().is_empty() {
+            return Err(SimError::NonFinite {
+                step,
+                steps: params.steps,
+            });
+        }
+    }
+    let end = *world.bodies[body].position();
+    let offset = (end * local_com).as_dvec3() - (pose * local_com).as_dvec3();
+    let turn = end.rotation * pose.rotation.inverse();
+    let result = DropResult {
+        translation_m: offset.length(),
+        rotation_rad: 2.0
+            * turn
+                .xyz()
+                .as_dvec3()
+                .length()
+                .atan2(f64::from(turn.w).abs()),
+        final_offset: offset.to_array(),
+    };
+    if !(result.translation_m.is_finite() && result.rotation_rad.is_finite()) {
+        return Err(SimError::NonFinite {
+            step: params.steps,
+            steps: params.steps,
+        });
+    }
+    Ok(result)
+}
+
+/// The body frame (the object's vertex mean) in the scene: x' = R (x_mean + x_local) + t.
+fn body_pose(
+    object: &ObjectBody,
+    rotation: [[f64; 3]; 3],
+    translation: [f64; 3],
+) -> Result<Pose, SimError> {
+    let r = rotation;
+    let finite = r
+        .iter()
+        .flatten()
+        .chain(&translation)
+        .all(|c| c.is_finite());
+    let col = |j: usize| Vector::new(r[0][j] as f32, r[1][j] as f32, r[2][j] as f32);
+    let m = Matrix::from_cols(col(0), col(1), col(2));
+    let orthonormal = (m.transpose() * m - Matrix::IDENTITY)
+        .to_cols_array()
+        .iter()
+        .all(|e| e.abs() < 1e-4);
+    if !(finite && orthonormal && m.determinant() > 0.0) {
+        return Err(SimError::InvalidInput(format!(
+            "object placement {rotation:?} + {translation:?} is not a finite proper rotation and translation"
+        )));
+    }
+    let mean = object.vertex_mean();
+    let origin: [f64; 3] =
+        [0, 1, 2].map(|i| (0..3).map(|j| r[i][j] * mean[j]).sum::<f64>() + translation[i]);
+    Ok(Pose::from_parts(
+        Vector::new(origin[0] as f32, origin[1] as f32, origin[2] as f32),
+        Rotation::from_mat3(&m).normalize(),
+    ))
+}
+
+/// A fresh world holding the hand (a collider with no body: static) and the object (a
+/// dynamic body whose colliders weigh nothing, so its mass is exactly the model's).
+/// Nothing may alter the motion besides gravity and contacts: no sleeping, no damping,
+/// no CCD (bullet's defaults have none either).
+fn scene(
+    hand: &StaticHand,
+    object: &ObjectBody,
+    pose: Pose,
+    params: &DropParams,
+) -> (PhysicsWorld, RigidBodyHandle) {
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vector::new(
+        params.gravity[0] as f32,
+        params.gravity[1] as f32,
+        params.gravity[2] as f32,
+    );
+    world.integration_parameters = IntegrationParameters {
+        dt: params.dt as f32,
+        num_solver_iterations: params.substeps as usize,
+        num_internal_pgs_iterations: params.solver_iterations as usize,
+        // Bullet's friction is bounded by the normal impulse that includes penetration
+        // recovery, which is what lets interpenetrating fingers grip. Rapier by default
+        // solves friction only in its unbiased pass, where a pinched object that does not
+        // approach the hand has almost no normal impulse, so every pinch slipped.
+        friction_in_bias_pass: true,
+        // Rapier's defaults suit metre-sized bodies: contacts predicted 2 cm ahead turned
+        // every finger near the object into constraints (10x slower); hand-object gaps
+        // that matter are millimetres.
+        normalized_prediction_distance: 2e-3,
+        // Reuse a pair's contacts only while it drifts < 0.5 mm (default 5 cm), so that a
+        // slipping object sees fresh contacts while a held one stays cheap.
+        normalized_contact_recycle_distance: 5e-4,
+        max_ccd_substeps: 0,
+        ..IntegrationParameters::default()
+    };
+    let product = CoefficientCombineRule::Multiply;
+    world.insert_collider(
+        ColliderBuilder::new(hand.shape().clone())
+            .friction(params.friction_hand as f32)
+            .friction_combine_rule(product)
+            .restitution(params.restitution_hand as f32)
+            .restitution_combine_rule(product),
+        None,
+    );
+    let body = world.insert_body(
+        RigidBodyBuilder::dynamic()
+            .pose(pose)
+            .additional_mass_properties(object.mass_properties(&params.mass))
+            .can_sleep(false)
+            .linear_damping(0.0)
+            .angular_damping(0.0),
+    );
+    world.insert_collider(
+        ColliderBuilder::new(object.shape().clone())
+            .density(0.0)
+            .friction(params.friction_object as f32)
+            .friction_combine_rule(product)
+            .restitution(params.restitution_object as f32)
+            .restitution_combine_rule(product),
+        Some(body),
+    );
+    (world, body)
+}

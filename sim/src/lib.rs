@@ -1,0 +1,23 @@
+//! Drop tests for graspbench: the object, a dynamic body made of convex hulls, falls
+//! under gravity onto the hand, a static triangle mesh; a grasp that holds the object
+//! keeps it in place. This crate knows meshes and bodies, not grasps.
+//!
+//! - [`decompose`] / [`DecompositionCache`]: VHACD convex decomposition, cached on disk
+//!   by content hash;
+//! - [`ObjectBody`] (per object) and [`StaticHand`] (per grasp): shapes built once and
+//!   shared;
+//! - [`drop_test`] with [`DropParams::legacy`] (GraspTTA/ObMan's pybullet scene) or
+//!   [`DropParams::strict`]: rapier3d, single-threaded and deterministic.
+
+mod bodies;
+mod cache;
+mod decomposition;
+mod drop_test;
+mod error;
+mod mesh;
+
+pub use bodies::{ObjectBody, StaticHand};
+pub use cache::{CacheOutcome, DecompositionCache};
+pub use decomposition::{decompose, Decomposition, DecompositionParams};
+pub use drop_test::{drop_test, DropParams, DropResult, Mass};
+pub use error::SimError;

@@ -1,0 +1,90 @@
+//! `graspbench eval`: score a grasp file under one protocol.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+use harness::evaluate::{Axis, EvalOptions};
+use harness::objects::ObjectSet;
+use harness::pipeline::{self, RunOptions};
+
+use crate::progress::Bar;
+
+#[derive(Args)]
+pub struct EvalArgs {
+    /// Object manifest (.toml/.json) or a built-in set (builtin:primitives).
+    #[arg(long)]
+    objects: String,
+    /// Grasp records, JSON Lines (graspbench.grasp/v1).
+    #[arg(long)]
+    grasps: PathBuf,
+    /// strict (default), grasptta, obman, ghop.
+    #[arg(long, default_value = "strict")]
+    protocol: String,
+    /// Output folder: grasps.csv, grasps.jsonl, summary.json; a rerun resumes.
+    #[arg(long)]
+    out: PathBuf,
+    /// Worker threads (default: all cores); results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Gravity direction of legacy drop tests, in the grasp frame.
+    #[arg(long, default_value = "y", allow_hyphen_values = true)]
+    gravity_axis: String,
+    /// Skip the drop test.
+    #[arg(long)]
+    no_sim: bool,
+    /// Use this hand model for every record (mesh, mano, open).
+    #[arg(long)]
+    hand_model: Option<String>,
+    /// Exit non-zero when any grasp could not be scored.
+    #[arg(long)]
+    strict_input: bool,
+}
+
+pub fn run(a: EvalArgs) -> Result<i32> {
+    let protocol = harness::protocol::by_name(&a.protocol)?;
+    let objects = ObjectSet::open(&a.objects)?;
+    let options = EvalOptions {
+        gravity_axis: Axis::parse(&a.gravity_axis).map_err(anyhow::Error::msg)?,
+        simulate: !a.no_sim,
+        hand_model: a.hand_model,
+        ..EvalOptions::default()
+    };
+    let threads = a
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let bar = Bar::new(protocol.name);
+    let report = pipeline::run(
+        &objects,
+        &a.grasps,
+        &a.out,
+        protocol,
+        options,
+        &RunOptions { threads },
+        &bar,
+    )?;
+    print!("{}", reports::markdown_summary(&report.summary));
+    eprintln!(
+        "{} grasps scored under `{}`, {} failed{}; results in {}",
+        report.n_grasps - report.n_failed,
+        protocol.name,
+        report.n_failed,
+        if report.n_resumed > 0 {
+            format!(" ({} kept from the earlier run)", report.n_resumed)
+        } else {
+            String::new()
+        },
+        report.out_dir.display()
+    );
+    Ok(exit_code(&report, a.strict_input))
+}
+
+/// 1 when nothing could be scored, or when anything failed and the user asked for that.
+pub fn exit_code(report: &pipeline::RunReport, strict_input: bool) -> i32 {
+    let nothing = report.n_grasps == report.n_failed;
+    if nothing || (strict_input && report.n_failed > 0) {
+        1
+    } else {
+        0
+    }
+}
