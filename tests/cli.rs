@@ -189,7 +189,7 @@ fn bad_grasps_are_reported_counted_and_do_not_stop_the_others() {
         "ok",
         "grasps.jsonl:2: not a valid grasp record",
         "grasps.jsonl:3: grasp `ghost`: unknown object `primitives/teapot`",
-        "missing.obj: mesh file not found",
+        "missing.obj: hand mesh not found",
         "empty.obj: the mesh is empty",
         "flat.obj: the mesh is degenerate",
         "grasps.jsonl:7: grasp `ok1`: duplicate id (first on line 1)",

@@ -56,6 +56,12 @@ impl HandModel for MeshFileHand {
             )
         })?;
         let path = resolve(&ctx.grasp_dir, rel);
+        if !path.exists() {
+            return Err(crate::error::Error::file(
+                &path,
+                "hand mesh not found (hand.path is relative to the grasp file's folder)",
+            ));
+        }
         let mesh = load_mesh(&path, 1.0)?;
         Ok(HandMesh {
             vertices: mesh.vertices,

@@ -245,6 +245,13 @@ impl ObjectSet {
 impl ObjectSpec {
     pub fn load(&self) -> Result<Mesh> {
         match &self.source {
+            MeshSource::File { path, .. } if !path.exists() => Err(Error::file(
+                path,
+                format!(
+                    "mesh of object `{}` not found (mesh paths are relative to the manifest)",
+                    self.id
+                ),
+            )),
             MeshSource::File { path, scale } => load_mesh(path, *scale),
             MeshSource::Builtin(b) => Ok(b.mesh()),
             MeshSource::InMemory(m) => Ok(m.as_ref().clone()),

@@ -144,7 +144,7 @@ impl StaticHand {
     /// mesh is flagged `ORIENTED` so its pseudo-normals give inside/outside.
     pub fn new(vertices: &[[f64; 3]], faces: &[[u32; 3]]) -> Result<Self, SimError> {
         let (points, faces) = mesh::to_parry("hand", vertices, faces)?;
-        let flags = TriMeshFlags::ORIENTED | TriMeshFlags::FIX_INTERNAL_EDGES;
+        let flags = if std::env::var("X_NOFIXT").is_ok() { TriMeshFlags::ORIENTED } else { TriMeshFlags::ORIENTED | TriMeshFlags::FIX_INTERNAL_EDGES };
         let shape = SharedShape::trimesh_with_flags(points, faces, flags).map_err(|e| {
             SimError::InvalidMesh {
                 what: "hand",

@@ -246,6 +246,17 @@ fn scene(
         max_ccd_substeps: 0,
         ..IntegrationParameters::default()
     };
+    if let Ok(v) = std::env::var("X_ERP") {
+        let erp: f32 = v.parse().unwrap();
+        let zeta: f32 = std::env::var("X_ZETA").ok().map(|z| z.parse().unwrap()).unwrap_or(1.0);
+        let dt = params.dt as f32;
+        let omega = erp * 2.0 * zeta / (dt * (1.0 - erp));
+        world.integration_parameters.static_contact_softness = rapier3d::prelude::SpringCoefficients::new(omega / std::f32::consts::TAU, zeta);
+    }
+    if std::env::var("X_NOFB").is_ok() { world.integration_parameters.friction_in_bias_pass = false; }
+    if std::env::var("X_NORECYCLE").is_ok() { world.integration_parameters.contact_recycling = false; }
+    if std::env::var("X_PRED20").is_ok() { world.integration_parameters.normalized_prediction_distance = 0.02; }
+    if let Ok(v) = std::env::var("X_MCV") { world.integration_parameters.normalized_max_corrective_velocity = v.parse().unwrap(); }
     let product = CoefficientCombineRule::Multiply;
     world.insert_collider(
         ColliderBuilder::new(hand.shape().clone())

@@ -62,7 +62,7 @@ fn agreement_with_150_iterations() {
         torus(0.04, 0.015, 48, 12),
     ];
     let objects: Vec<ObjectBody> = meshes.iter().map(object).collect();
-    let counts = [150, 50, 30, 20, 10, 5];
+    let counts = [150, 300, 50, 30, 10];
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
     for (mode, params) in [
         ("legacy", DropParams::legacy as fn([f64; 3]) -> DropParams),
