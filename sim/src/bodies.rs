@@ -65,7 +65,7 @@ impl ObjectBody {
         let hull_count = parts.len();
         let shape = SharedShape::compound(parts);
         let at_centroid = shape.mass_properties(1.0);
-        if !(at_centroid.mass() > 0.0) {
+        if !at_centroid.mass().is_finite() || at_centroid.mass() <= 0.0 {
             return Err(no_hull);
         }
         let at_vertex_mean = shifted_to_origin(&at_centroid);
@@ -140,11 +140,14 @@ pub struct StaticHand {
 }
 
 impl StaticHand {
-    /// Builds the hand from its scene-frame mesh (metres). Faces must wind outward: the
-    /// mesh is flagged `ORIENTED` so its pseudo-normals give inside/outside.
+    /// Builds the hand from its scene-frame mesh (metres). Faces must wind outward.
     pub fn new(vertices: &[[f64; 3]], faces: &[[u32; 3]]) -> Result<Self, SimError> {
         let (points, faces) = mesh::to_parry("hand", vertices, faces)?;
-        let flags = if std::env::var("X_NOFIXT").is_ok() { TriMeshFlags::ORIENTED } else { TriMeshFlags::ORIENTED | TriMeshFlags::FIX_INTERNAL_EDGES };
+        // ORIENTED gives the pseudo-normals; FIX_INTERNAL_EDGES then keeps each triangle's
+        // contact normal within its outward cone. Without it, the triangles of a finger
+        // sunk into the object push the hulls every which way, and with friction 9 any
+        // such finger glued the object in place, even hanging under it alone.
+        let flags = TriMeshFlags::ORIENTED | TriMeshFlags::FIX_INTERNAL_EDGES;
         let shape = SharedShape::trimesh_with_flags(points, faces, flags).map_err(|e| {
             SimError::InvalidMesh {
                 what: "hand",

@@ -5,6 +5,7 @@
 
 use parry3d::transformation::vhacd::{VHACDParameters, VHACD};
 use parry3d::transformation::voxelization::FillMode;
+use rapier3d::math::Vector;
 use serde::{Deserialize, Serialize};
 
 use crate::{mesh, SimError};
@@ -84,11 +85,12 @@ pub fn decompose(
 ) -> Result<Decomposition, SimError> {
     let (points, indices) = mesh::to_parry("object", vertices, faces)?;
     let vhacd = VHACD::decompose(&params.to_parry(), &points, &indices, true);
+    // A part whose points are (nearly) coplanar has no volume to collide with or weigh.
+    let size = bounding_box_diagonal(&points);
     let hulls: Vec<Vec<[f32; 3]>> = vhacd
         .compute_exact_convex_hulls(&points, &indices)
         .into_iter()
-        // A part whose points are coplanar has no triangles: no volume to collide with.
-        .filter(|(_, triangles)| !triangles.is_empty())
+        .filter(|(hull, triangles)| volume(hull, triangles) > 1e-9 * size.powi(3))
         .map(|(hull, _)| hull.iter().map(|p| p.to_array()).collect())
         .collect();
     if hulls.is_empty() {
@@ -97,4 +99,25 @@ pub fn decompose(
         });
     }
     Ok(Decomposition { hulls })
+}
+
+fn bounding_box_diagonal(points: &[Vector]) -> f64 {
+    let (lo, hi) = points.iter().fold(
+        (
+            Vector::splat(f32::INFINITY),
+            Vector::splat(f32::NEG_INFINITY),
+        ),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    f64::from((hi - lo).length())
+}
+
+/// The volume enclosed by a closed, consistently wound triangle mesh.
+fn volume(points: &[Vector], triangles: &[[u32; 3]]) -> f64 {
+    let p = |i: u32| points[i as usize].as_dvec3();
+    let six_v: f64 = triangles
+        .iter()
+        .map(|&[a, b, c]| p(a).dot(p(b).cross(p(c))))
+        .sum();
+    six_v.abs() / 6.0
 }

@@ -7,10 +7,15 @@ use rapier3d::prelude::{
     RigidBodyHandle,
 };
 
+use serde::{Deserialize, Serialize};
+
 use crate::{ObjectBody, SimError, StaticHand};
 
-/// How the object's mass and centre of mass are chosen.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// How the object's mass and centre of mass are chosen. Either way the inertia is that of
+/// the hulls at uniform density (overlaps counted twice) about the centre of mass, scaled
+/// to the mass; pybullet instead takes the inertia of the hulls' bounding box.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Mass {
     /// A fixed mass with the centre of mass at the mean of the object's vertices, as
     /// pybullet's base frame in the legacy code (which uses 1 kg).
@@ -25,11 +30,12 @@ pub enum Mass {
     },
 }
 
-/// Everything that defines one drop, besides the bodies and the placement.
+/// Everything that defines one drop, besides the bodies and the placement (serializable,
+/// so that results can record it).
 ///
 /// Friction and restitution combine by product, as in bullet (friction 3 on both sides
 /// acts as 9; restitution 0.5 against the hand's 0 acts as 0).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DropParams {
     /// Time step (s).
     pub dt: f64,
@@ -75,11 +81,14 @@ impl DropParams {
     }
 
     /// graspbench's `strict` drop: 1 s (240 steps of 1/240 s), density 500 kg/m^3, the
-    /// legacy friction and restitution. STRICT_ITERATIONS_DOC
+    /// legacy friction and restitution, 50 solver iterations. On 90 random finger-tip
+    /// grasps (`tests/solver_iterations.rs`) 50 iterations give the held / dropped outcome
+    /// of 150 in 86 cases, as 300 do (the rest are borderline grasps that any solver change
+    /// flips), 10 in 81, and 50 take 60% of the time of 150.
     pub fn strict(gravity: [f64; 3]) -> Self {
         Self {
             steps: 240,
-            solver_iterations: STRICT_SOLVER_ITERATIONS,
+            solver_iterations: 50,
             mass: Mass::Density { kg_per_m3: 500.0 },
             ..Self::legacy(gravity)
         }
@@ -87,20 +96,23 @@ impl DropParams {
 
     fn validate(&self) -> Result<(), SimError> {
         let bad = |what: String| Err(SimError::InvalidInput(what));
-        if !(self.dt.is_finite() && self.dt > 0.0) {
-            return bad(format!("time step {} s is not positive", self.dt));
+        // rapier runs in f32: a value finite in f64 may not be in f32.
+        let finite = |x: f64| (x as f32).is_finite();
+        // Rapier silently stops moving bodies at absurd steps: a step over 1 s is a mistake.
+        if !(finite(self.dt) && self.dt > 0.0 && self.dt <= 1.0) {
+            return bad(format!("time step {} s is not in (0, 1] s", self.dt));
         }
         if self.substeps == 0 || self.solver_iterations == 0 {
             return bad("substeps and solver iterations must be at least 1".into());
         }
-        if !self.gravity.iter().all(|g| g.is_finite()) {
+        if !self.gravity.iter().all(|&g| finite(g)) {
             return bad(format!("gravity {:?} is not finite", self.gravity));
         }
         let mass = match self.mass {
             Mass::Fixed { kg } => kg,
             Mass::Density { kg_per_m3 } => kg_per_m3,
         };
-        if !(mass.is_finite() && mass > 0.0) {
+        if !(finite(mass) && mass > 0.0) {
             return bad(format!("mass model {:?} is not positive", self.mass));
         }
         let coefficients = [
@@ -109,7 +121,7 @@ impl DropParams {
             self.restitution_hand,
             self.restitution_object,
         ];
-        if !coefficients.iter().all(|c| c.is_finite() && *c >= 0.0) {
+        if !coefficients.iter().all(|&c| finite(c) && c >= 0.0) {
             return bad(format!(
                 "friction / restitution {coefficients:?} must be finite and non-negative"
             ));
@@ -118,10 +130,8 @@ impl DropParams {
     }
 }
 
-const STRICT_SOLVER_ITERATIONS: u32 = 150;
-
 /// How the object moved.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DropResult {
     /// Distance (m) the reference point moved: the centre of mass, i.e. the vertex mean
     /// under [`Mass::Fixed`] (the body origin of the legacy code) and the hulls' centroid
@@ -148,26 +158,18 @@ pub fn drop_test(
     let pose = body_pose(object, object_rotation, object_translation)?;
     let (mut world, body) = scene(hand, object, pose, params);
     let local_com = world.bodies[body].local_center_of_mass();
-    for step in 1..=params.steps {
-        world.step();
-        if !world.quarantine().is_empty() {
-            return Err(SimError::NonFinite {
-                step,
-                steps: params.steps,
-            });
-        }
-    }
+    run(&mut world, params.steps)?;
     let end = *world.bodies[body].position();
     let offset = (end * local_com).as_dvec3() - (pose * local_com).as_dvec3();
     let turn = end.rotation * pose.rotation.inverse();
+    let half_angle = turn
+        .xyz()
+        .as_dvec3()
+        .length()
+        .atan2(f64::from(turn.w).abs());
     let result = DropResult {
         translation_m: offset.length(),
-        rotation_rad: 2.0
-            * turn
-                .xyz()
-                .as_dvec3()
-                .length()
-                .atan2(f64::from(turn.w).abs()),
+        rotation_rad: 2.0 * half_angle,
         final_offset: offset.to_array(),
     };
     if !(result.translation_m.is_finite() && result.rotation_rad.is_finite()) {
@@ -177,6 +179,18 @@ pub fn drop_test(
         });
     }
     Ok(result)
+}
+
+/// Steps the world, failing at the first step where rapier had to quarantine a body
+/// whose state became NaN or infinite.
+fn run(world: &mut PhysicsWorld, steps: u32) -> Result<(), SimError> {
+    for step in 1..=steps {
+        world.step();
+        if !world.quarantine().is_empty() {
+            return Err(SimError::NonFinite { step, steps });
+        }
+    }
+    Ok(())
 }
 
 /// The body frame (the object's vertex mean) in the scene: x' = R (x_mean + x_local) + t.
@@ -231,11 +245,6 @@ fn scene(
         dt: params.dt as f32,
         num_solver_iterations: params.substeps as usize,
         num_internal_pgs_iterations: params.solver_iterations as usize,
-        // Bullet's friction is bounded by the normal impulse that includes penetration
-        // recovery, which is what lets interpenetrating fingers grip. Rapier by default
-        // solves friction only in its unbiased pass, where a pinched object that does not
-        // approach the hand has almost no normal impulse, so every pinch slipped.
-        friction_in_bias_pass: true,
         // Rapier's defaults suit metre-sized bodies: contacts predicted 2 cm ahead turned
         // every finger near the object into constraints (10x slower); hand-object gaps
         // that matter are millimetres.
@@ -246,17 +255,6 @@ fn scene(
         max_ccd_substeps: 0,
         ..IntegrationParameters::default()
     };
-    if let Ok(v) = std::env::var("X_ERP") {
-        let erp: f32 = v.parse().unwrap();
-        let zeta: f32 = std::env::var("X_ZETA").ok().map(|z| z.parse().unwrap()).unwrap_or(1.0);
-        let dt = params.dt as f32;
-        let omega = erp * 2.0 * zeta / (dt * (1.0 - erp));
-        world.integration_parameters.static_contact_softness = rapier3d::prelude::SpringCoefficients::new(omega / std::f32::consts::TAU, zeta);
-    }
-    if std::env::var("X_NOFB").is_ok() { world.integration_parameters.friction_in_bias_pass = false; }
-    if std::env::var("X_NORECYCLE").is_ok() { world.integration_parameters.contact_recycling = false; }
-    if std::env::var("X_PRED20").is_ok() { world.integration_parameters.normalized_prediction_distance = 0.02; }
-    if let Ok(v) = std::env::var("X_MCV") { world.integration_parameters.normalized_max_corrective_velocity = v.parse().unwrap(); }
     let product = CoefficientCombineRule::Multiply;
     world.insert_collider(
         ColliderBuilder::new(hand.shape().clone())
@@ -284,4 +282,35 @@ fn scene(
         Some(body),
     );
     (world, body)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn non_finite_state_is_an_error_at_its_step() {
+        let (v, f) = (
+            [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+            [[0, 1, 2]],
+        );
+        let hand = StaticHand::new(&v, &f).unwrap();
+        let hull = vec![
+            [0.0, 0.0, 1.0],
+            [0.1, 0.0, 1.0],
+            [0.0, 0.1, 1.0],
+            [0.0, 0.0, 1.1],
+        ];
+        let object =
+            ObjectBody::new(&crate::Decomposition { hulls: vec![hull] }, [0.0; 3], None).unwrap();
+        let params = DropParams::legacy([0.0, 0.0, -9.8]);
+        let (mut world, body) = scene(&hand, &object, Pose::IDENTITY, &params);
+        assert!(run(&mut world, 2).is_ok());
+        world.bodies[body].set_linvel(Vector::new(f32::NAN, 0.0, 0.0), true);
+        let e = run(&mut world, 3).unwrap_err();
+        assert!(
+            matches!(e, SimError::NonFinite { step: 1, steps: 3 }),
+            "{e}"
+        );
+    }
 }

@@ -9,6 +9,8 @@
 //! - [`drop_test`] with [`DropParams::legacy`] (GraspTTA/ObMan's pybullet scene) or
 //!   [`DropParams::strict`]: rapier3d, single-threaded and deterministic.
 
+#![warn(missing_docs)]
+
 mod bodies;
 mod cache;
 mod decomposition;

@@ -1,14 +1,19 @@
-//! Contacts: a pinched box is held, a box touching one slab drops, a ball on a floor rests.
+//! Contacts: a pinched box is held, the same box against one slab drops, a ball on a
+//! floor stays put.
 
 mod common;
 
 use common::*;
-use sim::{drop_test, DropParams, DropResult, StaticHand};
+use sim::{
+    decompose, drop_test, DecompositionParams, DropParams, DropResult, ObjectBody, StaticHand,
+};
 
 const HALF: f64 = 0.02; // the object: a 4 cm cube at the origin
-const SLAB: [f64; 3] = [0.01, 0.04, 0.04]; // slab half extents: 2 cm thick, larger than the cube
+const SLAB: [f64; 3] = [0.01, 0.04, 0.04]; // slab half extents: 2 cm thick, wider than the cube
+const DOWN: [f64; 3] = [0.0, 0.0, -9.8]; // perpendicular to the squeeze (x)
 
-/// Slabs on the +x (and, when `both`, the -x) side, each sunk `depth` into the cube.
+/// A slab on the +x side (and, when `both`, one on the -x side), each sunk `depth` into
+/// the cube.
 fn slabs(both: bool, depth: f64) -> StaticHand {
     let x = HALF + SLAB[0] - depth;
     let mut parts = vec![cuboid([x, 0.0, 0.0], SLAB)];
@@ -19,32 +24,56 @@ fn slabs(both: bool, depth: f64) -> StaticHand {
     StaticHand::new(&v, &f).unwrap()
 }
 
-fn drop(hand: &StaticHand, params: &DropParams) -> DropResult {
-    static OBJ: std::sync::OnceLock<sim::ObjectBody> = std::sync::OnceLock::new();
-    let object = OBJ.get_or_init(|| object(&cuboid([0.0; 3], [HALF; 3])));
-    drop_test(hand, object, IDENTITY, [0.0; 3], params).unwrap()
+fn drop_cube(hand: &StaticHand, params: &DropParams) -> DropResult {
+    let cube = object(&cuboid([0.0; 3], [HALF; 3]));
+    drop_test(hand, &cube, IDENTITY, [0.0; 3], params).unwrap()
 }
 
 #[test]
-fn explore() {
-    let t = std::time::Instant::now();
-    drop(
-        &slabs(true, 0.001),
-        &DropParams {
-            steps: 0,
-            ..DropParams::legacy([0.0; 3])
-        },
-    );
-    println!("decompose {:?}", t.elapsed());
-    for depth in [0.0005, 0.0015] {
-        for both in [true, false] {
-            let t = std::time::Instant::now();
-            let l = drop(&slabs(both, depth), &DropParams::legacy([0.0, 0.0, -9.8]));
-            let tl = t.elapsed();
-            let t = std::time::Instant::now();
-            let s = drop(&slabs(both, depth), &DropParams::strict([0.0, 0.0, -9.8]));
-            let ts = t.elapsed();
-            println!("depth {depth} both {both}: legacy {:.4} m {:.3} rad {tl:?} | strict {:.4} m {:.3} rad {ts:?}", l.translation_m, l.rotation_rad, s.translation_m, s.rotation_rad);
+fn a_pinched_box_is_held() {
+    for depth in [0.001, 0.002] {
+        let hand = slabs(true, depth);
+        for params in [DropParams::legacy(DOWN), DropParams::strict(DOWN)] {
+            let r = drop_cube(&hand, &params);
+            assert!(
+                r.translation_m < 0.02,
+                "depth {depth}, {} steps: {r:?}",
+                params.steps
+            );
         }
+    }
+}
+
+#[test]
+fn a_box_against_one_slab_drops() {
+    for depth in [0.001, 0.002] {
+        let hand = slabs(false, depth);
+        let legacy = drop_cube(&hand, &DropParams::legacy(DOWN));
+        // Close to the 0.107 m of a free fall, less what the slab's push-out costs.
+        assert!(legacy.translation_m > 0.05, "depth {depth}: {legacy:?}");
+        let strict = drop_cube(&hand, &DropParams::strict(DOWN));
+        assert!(strict.translation_m > 1.0, "depth {depth}: {strict:?}");
+        assert!(strict.rotation_rad > 0.0 && strict.rotation_rad <= std::f64::consts::PI);
+    }
+}
+
+#[test]
+fn a_ball_on_a_floor_stays_put() {
+    let ball = icosphere([0.0; 3], 0.03, 2);
+    let decomp = decompose(&ball.0, &ball.1, &DecompositionParams::default()).unwrap();
+    let bottom = decomp
+        .hulls
+        .iter()
+        .flatten()
+        .map(|p| f64::from(p[2]))
+        .fold(f64::INFINITY, f64::min);
+    let ball = ObjectBody::new(&decomp, vertex_mean(&ball.0), None).unwrap();
+    let (v, f) = cuboid([0.0, 0.0, bottom - 0.01], [0.1, 0.1, 0.01]);
+    let floor = StaticHand::new(&v, &f).unwrap();
+    for params in [DropParams::legacy(DOWN), DropParams::strict(DOWN)] {
+        let r = drop_test(&floor, &ball, IDENTITY, [0.0; 3], &params).unwrap();
+        // The soft contact settles by a fraction of a millimetre.
+        assert!(r.translation_m < 5e-4, "{r:?}");
+        assert!(r.rotation_rad < 1e-3, "{r:?}");
     }
 }

@@ -1,6 +1,7 @@
 //! How many solver iterations does rapier need to give the held / dropped outcome of the
 //! legacy code's 150? Drops random finger-tip grasps of three objects with several
-//! iteration counts and prints how often each agrees with 150 (run with
+//! iteration counts and prints how often each agrees with 150 on "held" (moved < 2 cm)
+//! (run with
 //! `cargo test -p sim --release --test solver_iterations -- --ignored --nocapture`).
 
 mod common;
@@ -75,12 +76,6 @@ fn agreement_with_150_iterations() {
             let hand = random_hand(&meshes[k], &mut rng);
             let mut gravity = [0.0; 3];
             gravity[rng.below(3)] = if rng.uniform() < 0.5 { 9.8 } else { -9.8 };
-            if std::env::var("X_SHOW").is_ok() {
-                let r =
-                    drop_test(&hand, &objects[k], IDENTITY, [0.0; 3], &params(gravity)).unwrap();
-                println!("obj {k} g {gravity:?} -> {r:?}");
-                continue;
-            }
             for (i, &n) in counts.iter().enumerate() {
                 let p = DropParams {
                     solver_iterations: n,

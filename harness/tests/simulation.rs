@@ -1,0 +1,55 @@
+//! Drop tests through the protocols, against free-fall kinematics and a pinch.
+
+mod common;
+
+use common::{score, translated};
+use harness::mesh::Mesh;
+use harness::primitives::{cuboid, icosphere, tessellated_box};
+
+/// Symplectic Euler (rapier, bullet): after n steps of dt from rest, g dt^2 n(n+1)/2.
+fn free_fall_cm(steps: f64) -> f64 {
+    9.8 * (1.0f64 / 240.0).powi(2) * steps * (steps + 1.0) / 2.0 * 100.0
+}
+
+fn far_slab() -> Mesh {
+    // Off every axis through the object, so no axis-aligned fall reaches it.
+    translated(tessellated_box([0.02, 0.08, 0.08], 0.004), [1.0, 1.0, 1.0])
+}
+
+#[test]
+fn a_grasp_that_misses_falls_freely() {
+    let legacy = score("grasptta", icosphere(0.04, 3), far_slab(), true);
+    let d = legacy.displacement_cm.unwrap();
+    assert!((d - free_fall_cm(35.0)).abs() < 1e-3, "{d} vs {}", free_fall_cm(35.0)); // 10.72 cm
+    let sim = legacy.sim.unwrap();
+    assert_eq!((sim.mode.as_str(), sim.failed, sim.success), ("legacy", false, Some(false)));
+    assert_eq!(sim.directions[0].gravity, "+y");
+
+    let strict = score("strict", icosphere(0.04, 3), far_slab(), true);
+    let sim = strict.sim.unwrap();
+    assert_eq!(sim.directions.len(), 6);
+    for dir in &sim.directions {
+        assert!((dir.translation_cm - free_fall_cm(240.0)).abs() < 1e-2, "{dir:?}");
+        assert!(dir.rotation_deg.abs() < 1e-3);
+    }
+    assert_eq!(sim.success, Some(false));
+}
+
+/// Two tessellated slabs squeezing a 6 cm box 1.5 mm deep from either side in x hold it
+/// against gravity in every direction; one slab alone does not.
+#[test]
+fn a_pinch_holds_and_one_finger_does_not() {
+    let pad = |x: f64| translated(tessellated_box([0.02, 0.05, 0.05], 0.005), [x, 0.0, 0.0]);
+    let (left, right) = (pad(-0.03 - 0.01 + 0.0015), pad(0.03 + 0.01 - 0.0015));
+    let mut both = left.clone();
+    let base = both.vertices.len() as u32;
+    both.vertices.extend(right.vertices.iter().copied());
+    both.faces.extend(right.faces.iter().map(|f| f.map(|i| i + base)));
+    let object = cuboid([0.06, 0.05, 0.10]);
+    for protocol in ["grasptta", "strict"] {
+        let held = score(protocol, object.clone(), both.clone(), true);
+        assert_eq!(held.sim.as_ref().unwrap().success, Some(true), "{protocol}: {:?}", held.sim);
+        let one = score(protocol, object.clone(), right.clone(), true);
+        assert_eq!(one.sim.as_ref().unwrap().success, Some(false), "{protocol}: {:?}", one.sim);
+    }
+}
