@@ -306,24 +306,30 @@ fn demo_runs_on_built_in_defaults() {
         t.contains("Protocol `strict`") && t.contains("Protocol `grasptta`"),
         "{t}"
     );
-    for p in ["strict", "grasptta"] {
+    let held = |p: &str, method: &str| -> f64 {
         let s: serde_json::Value = serde_json::from_str(
             &std::fs::read_to_string(dir.path().join(p).join("summary.json")).unwrap(),
         )
         .unwrap();
         assert_eq!(s["n_failed"], 0);
-        // Pinches hold, misses drop.
-        assert_eq!(
-            s["methods"]["pinch"]["figures"]["sim_success"]["mean"], 1.0,
-            "{p}"
-        );
-        assert_eq!(
-            s["methods"]["miss"]["figures"]["sim_success"]["mean"], 0.0,
-            "{p}"
-        );
         assert_eq!(
             s["methods"]["miss"]["figures"]["contact"]["mean"], 0.0,
             "{p}"
         );
+        s["methods"][method]["figures"]["sim_success"]["mean"]
+            .as_f64()
+            .unwrap()
+    };
+    // Squeezing grasps hold under the legacy drop; misses and single touches drop.
+    for m in ["cage", "pinch"] {
+        assert_eq!(held("grasptta", m), 1.0, "{m}");
     }
+    for m in ["miss", "touch"] {
+        assert_eq!((held("grasptta", m), held("strict", m)), (0.0, 0.0), "{m}");
+    }
+    // strict also pulls along the pinch's own axis: it never holds more.
+    for m in ["cage", "pinch", "deep"] {
+        assert!(held("strict", m) <= held("grasptta", m), "{m}");
+    }
+    assert!(held("strict", "cage") > held("strict", "pinch"));
 }

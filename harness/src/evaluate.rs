@@ -102,7 +102,18 @@ pub struct EvalOptions {
     pub simulate: bool,
     /// Replaces every record's `hand.model`.
     pub hand_model: Option<String>,
+    /// VHACD settings; the protocol sets `max_hull_vertices` (see [`EvalOptions::decomposition_for`]).
     pub decomposition: sim::DecompositionParams,
+}
+
+impl EvalOptions {
+    /// The decomposition a protocol's drop test uses.
+    pub fn decomposition_for(&self, protocol: &Protocol) -> sim::DecompositionParams {
+        sim::DecompositionParams {
+            max_hull_vertices: protocol.max_hull_vertices,
+            ..self.decomposition.clone()
+        }
+    }
 }
 
 impl Default for EvalOptions {
@@ -350,7 +361,7 @@ fn simulate(
     hand: &HandMesh,
 ) -> Result<SimOutcome, String> {
     let p = ev.protocol;
-    let body = object.body(&ev.cache, &ev.options.decomposition)?;
+    let body = object.body(&ev.cache, &ev.options.decomposition_for(p))?;
     let hm = pick(hand, p.sim_hand);
     let fail = |mode: &str, e: String, directions| SimOutcome {
         mode: mode.into(),

@@ -114,7 +114,7 @@ pub fn run(
         simulate: options.simulate,
         gravity_axis: options.gravity_axis.name(),
         hand_model: options.hand_model.clone(),
-        decomposition: options.decomposition.clone(),
+        decomposition: options.decomposition_for(protocol),
     };
     check_or_write_config(out_dir, &config)?;
 
@@ -219,9 +219,12 @@ pub fn run(
                 "engine": ENGINE,
                 "mode": protocol.sim,
                 "gravity_axis": if protocol.sim == crate::protocol::SimRule::Legacy { options.gravity_axis.name() } else { "all six".into() },
-                "legacy": format!("{:?}", sim::DropParams::legacy(options.gravity_axis.vector(crate::evaluate::GRAVITY))),
-                "strict": format!("{:?}", sim::DropParams::strict([0.0, crate::evaluate::GRAVITY, 0.0])),
-                "decomposition": options.decomposition,
+                "parameters": match protocol.sim {
+                    crate::protocol::SimRule::Legacy => sim::DropParams::legacy(options.gravity_axis.vector(crate::evaluate::GRAVITY)),
+                    // One of the six; the others differ only in the gravity direction.
+                    crate::protocol::SimRule::Strict => sim::DropParams::strict(crate::evaluate::Axis::ALL[0].vector(crate::evaluate::GRAVITY)),
+                },
+                "decomposition": options.decomposition_for(protocol),
             })
         } else {
             serde_json::json!("off")

@@ -56,6 +56,9 @@ pub struct Protocol {
     /// Faces of the hand that the drop test collides with.
     pub sim_hand: HandFaces,
     pub sim: SimRule,
+    /// Most vertices a convex hull of the object keeps: 64 reproduces the legacy code's
+    /// V-HACD (`maxNumVerticesPerCH`); `strict` keeps parry's exact hulls.
+    pub max_hull_vertices: u32,
     /// Keep the per-vertex contact map in the JSONL (for plots).
     pub keep_contact_map: bool,
 }
@@ -71,6 +74,7 @@ pub const PROTOCOLS: &[Protocol] = &[
         contact_tight_m: Some(0.002),
         sim_hand: HandFaces::Closed,
         sim: SimRule::Strict,
+        max_hull_vertices: u32::MAX,
         keep_contact_map: true,
     },
     Protocol {
@@ -82,6 +86,7 @@ pub const PROTOCOLS: &[Protocol] = &[
         contact_tight_m: None,
         sim_hand: HandFaces::Open,
         sim: SimRule::Legacy,
+        max_hull_vertices: 64,
         keep_contact_map: false,
     },
     Protocol {
@@ -93,6 +98,7 @@ pub const PROTOCOLS: &[Protocol] = &[
         contact_tight_m: None,
         sim_hand: HandFaces::Open,
         sim: SimRule::Legacy,
+        max_hull_vertices: 64,
         keep_contact_map: false,
     },
     Protocol {
@@ -104,6 +110,7 @@ pub const PROTOCOLS: &[Protocol] = &[
         contact_tight_m: None,
         sim_hand: HandFaces::Open,
         sim: SimRule::Legacy,
+        max_hull_vertices: 64,
         keep_contact_map: false,
     },
 ];

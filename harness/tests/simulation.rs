@@ -20,16 +20,26 @@ fn far_slab() -> Mesh {
 fn a_grasp_that_misses_falls_freely() {
     let legacy = score("grasptta", icosphere(0.04, 3), far_slab(), true);
     let d = legacy.displacement_cm.unwrap();
-    assert!((d - free_fall_cm(35.0)).abs() < 1e-3, "{d} vs {}", free_fall_cm(35.0)); // 10.72 cm
+    assert!(
+        (d - free_fall_cm(35.0)).abs() < 1e-3,
+        "{d} vs {}",
+        free_fall_cm(35.0)
+    ); // 10.72 cm
     let sim = legacy.sim.unwrap();
-    assert_eq!((sim.mode.as_str(), sim.failed, sim.success), ("legacy", false, Some(false)));
+    assert_eq!(
+        (sim.mode.as_str(), sim.failed, sim.success),
+        ("legacy", false, Some(false))
+    );
     assert_eq!(sim.directions[0].gravity, "+y");
 
     let strict = score("strict", icosphere(0.04, 3), far_slab(), true);
     let sim = strict.sim.unwrap();
     assert_eq!(sim.directions.len(), 6);
     for dir in &sim.directions {
-        assert!((dir.translation_cm - free_fall_cm(240.0)).abs() < 1e-2, "{dir:?}");
+        assert!(
+            (dir.translation_cm - free_fall_cm(240.0)).abs() < 1e-2,
+            "{dir:?}"
+        );
         assert!(dir.rotation_deg.abs() < 1e-3);
     }
     assert_eq!(sim.success, Some(false));
@@ -44,12 +54,23 @@ fn a_pinch_holds_and_one_finger_does_not() {
     let mut both = left.clone();
     let base = both.vertices.len() as u32;
     both.vertices.extend(right.vertices.iter().copied());
-    both.faces.extend(right.faces.iter().map(|f| f.map(|i| i + base)));
+    both.faces
+        .extend(right.faces.iter().map(|f| f.map(|i| i + base)));
     let object = cuboid([0.06, 0.05, 0.10]);
     for protocol in ["grasptta", "strict"] {
         let held = score(protocol, object.clone(), both.clone(), true);
-        assert_eq!(held.sim.as_ref().unwrap().success, Some(true), "{protocol}: {:?}", held.sim);
+        assert_eq!(
+            held.sim.as_ref().unwrap().success,
+            Some(true),
+            "{protocol}: {:?}",
+            held.sim
+        );
         let one = score(protocol, object.clone(), right.clone(), true);
-        assert_eq!(one.sim.as_ref().unwrap().success, Some(false), "{protocol}: {:?}", one.sim);
+        assert_eq!(
+            one.sim.as_ref().unwrap().success,
+            Some(false),
+            "{protocol}: {:?}",
+            one.sim
+        );
     }
 }

@@ -30,12 +30,16 @@ pub struct DecompositionParams {
     pub convex_hull_downsampling: u32,
     /// Approximate the hulls during the plane search (faster, slightly different cuts).
     pub convex_hull_approximation: bool,
+    /// Most vertices a hull keeps (the legacy code's V-HACD `maxNumVerticesPerCH`, 64).
+    /// Collision cost grows with it: parry's exact hulls otherwise keep hundreds.
+    pub max_hull_vertices: u32,
 }
 
 impl Default for DecompositionParams {
     /// parry's own defaults: resolution 64, concavity 0.01, up to 1024 hulls, alpha = beta
-    /// = 0.05, down-sampling 4 / 4, approximate hulls during the search. The voxel fill is
-    /// always parry's default flood fill without cavity detection.
+    /// = 0.05, down-sampling 4 / 4, approximate hulls during the search; at most 64
+    /// vertices a hull, as the legacy code asks of V-HACD. The voxel fill is always
+    /// parry's default flood fill without cavity detection.
     fn default() -> Self {
         let p = VHACDParameters::default();
         Self {
@@ -47,6 +51,7 @@ impl Default for DecompositionParams {
             plane_downsampling: p.plane_downsampling,
             convex_hull_downsampling: p.convex_hull_downsampling,
             convex_hull_approximation: p.convex_hull_approximation,
+            max_hull_vertices: 64,
         }
     }
 }
@@ -91,7 +96,7 @@ pub fn decompose(
         .compute_exact_convex_hulls(&points, &indices)
         .into_iter()
         .filter(|(hull, triangles)| volume(hull, triangles) > 1e-9 * size.powi(3))
-        .map(|(hull, _)| hull.iter().map(|p| p.to_array()).collect())
+        .map(|(hull, _)| limit_vertices(&hull, params.max_hull_vertices as usize))
         .collect();
     if hulls.is_empty() {
         return Err(SimError::NoHull {
@@ -99,6 +104,40 @@ pub fn decompose(
         });
     }
     Ok(Decomposition { hulls })
+}
+
+/// At most `max` of the hull's vertices, chosen by farthest-point sampling (first the
+/// vertex farthest from the centroid, then each time the one farthest from those
+/// chosen; ties to the lower index), so the extremes survive. The body is the hull of
+/// what is kept, slightly inside the original hull.
+fn limit_vertices(hull: &[Vector], max: usize) -> Vec<[f32; 3]> {
+    if hull.len() <= max.max(4) {
+        return hull.iter().map(|p| p.to_array()).collect();
+    }
+    let centroid = hull.iter().fold(Vector::ZERO, |a, p| a + *p) / hull.len() as f32;
+    let mut nearest: Vec<f32> = hull
+        .iter()
+        .map(|p| (*p - centroid).length_squared())
+        .collect();
+    let mut kept = Vec::with_capacity(max);
+    for _ in 0..max.max(4) {
+        let (i, _) = nearest
+            .iter()
+            .enumerate()
+            .fold((0, f32::NEG_INFINITY), |best, (i, d)| {
+                if *d > best.1 {
+                    (i, *d)
+                } else {
+                    best
+                }
+            });
+        kept.push(hull[i].to_array());
+        let chosen = hull[i];
+        for (d, p) in nearest.iter_mut().zip(hull) {
+            *d = d.min((*p - chosen).length_squared());
+        }
+    }
+    kept
 }
 
 fn bounding_box_diagonal(points: &[Vector]) -> f64 {

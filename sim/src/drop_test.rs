@@ -59,6 +59,9 @@ pub struct DropParams {
     pub restitution_hand: f64,
     /// Restitution of the object.
     pub restitution_object: f64,
+    /// A hand-object pair reuses its contact points while it drifts less than this (m):
+    /// larger is faster, smaller follows a slipping or rolling object more closely.
+    pub contact_recycle_m: f64,
 }
 
 impl DropParams {
@@ -77,6 +80,9 @@ impl DropParams {
             friction_object: 3.0,
             restitution_hand: 0.0,
             restitution_object: 0.5,
+            // 35 steps decide held vs dropped at 2 cm; on the parity fixture 0.5 mm
+            // cost 35% more time and agreed with pybullet no better.
+            contact_recycle_m: 2e-3,
         }
     }
 
@@ -90,6 +96,8 @@ impl DropParams {
             steps: 240,
             solver_iterations: 50,
             mass: Mass::Density { kg_per_m3: 500.0 },
+            // A second of contact: stale contacts let a resting ball roll millimetres.
+            contact_recycle_m: 5e-4,
             ..Self::legacy(gravity)
         }
     }
@@ -120,6 +128,7 @@ impl DropParams {
             self.friction_object,
             self.restitution_hand,
             self.restitution_object,
+            self.contact_recycle_m,
         ];
         if !coefficients.iter().all(|&c| finite(c) && c >= 0.0) {
             return bad(format!(
@@ -249,9 +258,8 @@ fn scene(
         // every finger near the object into constraints (10x slower); hand-object gaps
         // that matter are millimetres.
         normalized_prediction_distance: 2e-3,
-        // Reuse a pair's contacts only while it drifts < 0.5 mm (default 5 cm), so that a
-        // slipping object sees fresh contacts while a held one stays cheap.
-        normalized_contact_recycle_distance: 5e-4,
+        // Rapier's default reuses contacts for 5 cm of drift.
+        normalized_contact_recycle_distance: params.contact_recycle_m as f32,
         max_ccd_substeps: 0,
         ..IntegrationParameters::default()
     };

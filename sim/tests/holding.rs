@@ -60,7 +60,13 @@ fn a_box_against_one_slab_drops() {
 #[test]
 fn a_ball_on_a_floor_stays_put() {
     let ball = icosphere([0.0; 3], 0.03, 2);
-    let decomp = decompose(&ball.0, &ball.1, &DecompositionParams::default()).unwrap();
+    // Uncapped hulls: a round ball. (With 64 vertices a hull, some facets are coarse
+    // enough that the ball lands on an edge and rolls onto a face, as it should.)
+    let round = DecompositionParams {
+        max_hull_vertices: 1024,
+        ..DecompositionParams::default()
+    };
+    let decomp = decompose(&ball.0, &ball.1, &round).unwrap();
     let bottom = decomp
         .hulls
         .iter()
