@@ -166,7 +166,9 @@ pub fn run(
         results.push(light(old));
     }
     let n_resumed = results.len();
-    let chunk_size = (run.threads.max(1) * 8).max(16);
+    // Large enough that uneven grasps (a drop test costs 0.1 to 60 ms) balance across
+    // threads within a chunk; each chunk is written and flushed when done.
+    let chunk_size = run.threads.max(1) * 64;
     loop {
         let chunk: Vec<GraspLine> = reader.by_ref().take(chunk_size).collect::<Result<_>>()?;
         if chunk.is_empty() {

@@ -63,6 +63,20 @@ pub struct Protocol {
     pub keep_contact_map: bool,
 }
 
+/// GraspTTA/ObMan's evaluation code, the base of the legacy protocols.
+const GRASPTTA: Protocol = Protocol {
+    name: "grasptta",
+    summary: "GraspTTA/ObMan code: parity inside test, 5 mm object-surface voxels inside the open hand, 35-step legacy drop",
+    inside: InsideTest::Parity,
+    volume: VolumeRule::SurfaceShell { pitch_m: 0.005, hand: HandFaces::Open },
+    contact_m: 0.005,
+    contact_tight_m: None,
+    sim_hand: HandFaces::Open,
+    sim: SimRule::Legacy,
+    max_hull_vertices: 64,
+    keep_contact_map: false,
+};
+
 /// Every protocol this build knows, in the order the docs list them.
 pub const PROTOCOLS: &[Protocol] = &[
     Protocol {
@@ -77,41 +91,17 @@ pub const PROTOCOLS: &[Protocol] = &[
         max_hull_vertices: u32::MAX,
         keep_contact_map: true,
     },
-    Protocol {
-        name: "grasptta",
-        summary: "GraspTTA/ObMan code: parity inside test, 5 mm object-surface voxels inside the open hand, 35-step legacy drop",
-        inside: InsideTest::Parity,
-        volume: VolumeRule::SurfaceShell { pitch_m: 0.005, hand: HandFaces::Open },
-        contact_m: 0.005,
-        contact_tight_m: None,
-        sim_hand: HandFaces::Open,
-        sim: SimRule::Legacy,
-        max_hull_vertices: 64,
-        keep_contact_map: false,
-    },
+    GRASPTTA,
     Protocol {
         name: "obman",
         summary: "ObMan code: as grasptta with the closed (wrist-capped) hand for the volume; reported in cm and cm^3",
-        inside: InsideTest::Parity,
         volume: VolumeRule::SurfaceShell { pitch_m: 0.005, hand: HandFaces::Closed },
-        contact_m: 0.005,
-        contact_tight_m: None,
-        sim_hand: HandFaces::Open,
-        sim: SimRule::Legacy,
-        max_hull_vertices: 64,
-        keep_contact_map: false,
+        ..GRASPTTA
     },
     Protocol {
         name: "ghop",
         summary: "our reading of G-HOP Tab. 2: grasptta's maxD, vol, disp, ratio plus avgD and contact area fraction",
-        inside: InsideTest::Parity,
-        volume: VolumeRule::SurfaceShell { pitch_m: 0.005, hand: HandFaces::Open },
-        contact_m: 0.005,
-        contact_tight_m: None,
-        sim_hand: HandFaces::Open,
-        sim: SimRule::Legacy,
-        max_hull_vertices: 64,
-        keep_contact_map: false,
+        ..GRASPTTA
     },
 ];
 

@@ -27,6 +27,16 @@ struct Node {
     count: u32,
 }
 
+impl Node {
+    const EMPTY: Node = Node {
+        centre: [0.0; 3],
+        radius: 0.0,
+        dipole: [0.0; 3],
+        first: 0,
+        count: 0,
+    };
+}
+
 pub struct WindingMesh {
     tris: Vec<[Vec3; 3]>,
     nodes: Vec<Node>,
@@ -36,13 +46,7 @@ impl WindingMesh {
     pub fn new(mesh: &Mesh) -> WindingMesh {
         let mut tris: Vec<[Vec3; 3]> = (0..mesh.faces.len()).map(|f| mesh.triangle(f)).collect();
         let mut nodes = Vec::with_capacity(2 * tris.len() / LEAF + 1);
-        nodes.push(Node {
-            centre: [0.0; 3],
-            radius: 0.0,
-            dipole: [0.0; 3],
-            first: 0,
-            count: 0,
-        });
+        nodes.push(Node::EMPTY);
         let n = tris.len();
         build(&mut tris, &mut nodes, 0, 0, n);
         WindingMesh { tris, nodes }
@@ -137,13 +141,7 @@ fn build(tris: &mut [[Vec3; 3]], nodes: &mut Vec<Node>, at: usize, lo: usize, hi
     part.select_nth_unstable_by(mid, |a, b| centroid(a)[axis].total_cmp(&centroid(b)[axis]));
     let first = nodes.len();
     for _ in 0..2 {
-        nodes.push(Node {
-            centre: [0.0; 3],
-            radius: 0.0,
-            dipole: [0.0; 3],
-            first: 0,
-            count: 0,
-        });
+        nodes.push(Node::EMPTY);
     }
     nodes[at].first = first as u32;
     nodes[at].count = 0;
