@@ -273,7 +273,7 @@ fn score_line(
         schema: RESULT_SCHEMA.into(),
         version: crate::VERSION.into(),
         protocol: protocol.name.into(),
-        id: format!("{here}"),
+        id: here.clone(),
         object: String::new(),
         method: "unknown".into(),
         line: l.line,

@@ -84,7 +84,7 @@ impl Pose {
     /// Unit quaternion (w, x, y, z) to a rotation matrix; the quaternion is normalised.
     pub fn rotation_from_quat_wxyz(q: [f64; 4]) -> Option<[[f64; 3]; 3]> {
         let n = (q.iter().map(|c| c * c).sum::<f64>()).sqrt();
-        if !(n > 1e-12) {
+        if n.is_nan() || n <= 1e-12 {
             return None;
         }
         let [w, x, y, z] = q.map(|c| c / n);

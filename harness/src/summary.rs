@@ -28,8 +28,11 @@ pub struct Stats {
     pub ci95: Option<[f64; 2]>,
 }
 
+/// Reads one figure of a result, `None` when the grasp has none.
+pub type FigureReader = fn(&GraspResult) -> Option<f64>;
+
 /// The figures a summary aggregates, with how to read each from a result.
-pub const FIGURES: &[(&str, fn(&GraspResult) -> Option<f64>)] = &[
+pub const FIGURES: &[(&str, FigureReader)] = &[
     ("max_depth_cm", |r| {
         r.figures.as_ref().map(|f| f.max_depth_cm)
     }),
