@@ -36,6 +36,9 @@ pub struct EvalArgs {
     /// Use this hand model for every record (mesh, mano, open).
     #[arg(long)]
     hand_model: Option<String>,
+    /// Folder with MANO_RIGHT.npz / MANO_LEFT.npz (default: $GRASPBENCH_MANO_DIR).
+    #[arg(long)]
+    mano_dir: Option<PathBuf>,
     /// Exit non-zero when any grasp could not be scored.
     #[arg(long)]
     strict_input: bool,
@@ -48,6 +51,9 @@ pub fn run(a: EvalArgs) -> Result<i32> {
         gravity_axis: Axis::parse(&a.gravity_axis).map_err(anyhow::Error::msg)?,
         simulate: !a.no_sim,
         hand_model: a.hand_model,
+        mano_dir: a
+            .mano_dir
+            .or_else(|| std::env::var_os("GRASPBENCH_MANO_DIR").map(PathBuf::from)),
         ..EvalOptions::default()
     };
     let threads = a

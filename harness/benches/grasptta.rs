@@ -19,9 +19,7 @@ fn bench(c: &mut Criterion) {
         .unwrap()
         .map(|l| l.unwrap().record.unwrap())
         .collect();
-    let ctx = HandContext {
-        grasp_dir: fixture.clone(),
-    };
+    let ctx = HandContext::new(fixture.clone(), None);
     let cache_dir = tempfile::tempdir().unwrap();
     let warn = |_: String| {};
     for (label, simulate) in [("geometry", false), ("full", true)] {

@@ -102,6 +102,8 @@ pub struct EvalOptions {
     pub simulate: bool,
     /// Replaces every record's `hand.model`.
     pub hand_model: Option<String>,
+    /// The folder with the user's MANO files (MANO_RIGHT.npz / MANO_LEFT.npz).
+    pub mano_dir: Option<std::path::PathBuf>,
     /// VHACD settings; the protocol sets `max_hull_vertices` (see [`EvalOptions::decomposition_for`]).
     pub decomposition: sim::DecompositionParams,
 }
@@ -125,6 +127,7 @@ impl Default for EvalOptions {
             },
             simulate: true,
             hand_model: None,
+            mano_dir: None,
             decomposition: sim::DecompositionParams::default(),
         }
     }

@@ -60,6 +60,7 @@ pub struct RunConfig {
     pub simulate: bool,
     pub gravity_axis: String,
     pub hand_model: Option<String>,
+    pub mano_dir: Option<PathBuf>,
     pub decomposition: sim::DecompositionParams,
 }
 
@@ -114,6 +115,7 @@ pub fn run(
         simulate: options.simulate,
         gravity_axis: options.gravity_axis.name(),
         hand_model: options.hand_model.clone(),
+        mano_dir: options.mano_dir.clone(),
         decomposition: options.decomposition_for(protocol),
     };
     check_or_write_config(out_dir, &config)?;
@@ -141,9 +143,10 @@ pub fn run(
     };
     let cache = sim::DecompositionCache::from_env();
     let evaluator = Evaluator::new(objects, protocol, options.clone(), cache, &warn);
-    let ctx = HandContext {
-        grasp_dir: grasps.parent().map(Path::to_path_buf).unwrap_or_default(),
-    };
+    let ctx = HandContext::new(
+        grasps.parent().map(Path::to_path_buf).unwrap_or_default(),
+        options.mano_dir.clone(),
+    );
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(run.threads.max(1))
         .build()

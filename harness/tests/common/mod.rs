@@ -14,6 +14,7 @@ pub fn hand(mesh: Mesh) -> HandMesh {
         vertices: mesh.vertices,
         open_faces: mesh.faces.clone(),
         closed_faces: mesh.faces,
+        keypoints: None,
     }
 }
 

@@ -1,13 +1,18 @@
 //! Hand models: what turns a grasp record's `hand` into a mesh. One trait, one
-//! implementation per model; `mesh` (a mesh file) is here, `mano` and the built-in
-//! `open` hand come with the hand-model work.
+//! implementation per model: `mesh` (a mesh file) is here, `mano` (the user's MANO
+//! model, posed by [`kinematics`]) in [`mano`]; the built-in `open` hand is to come.
+
+pub mod kinematics;
+pub mod mano;
 
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, OnceLock};
 
 use crate::error::Result;
 use crate::grasp::HandSpec;
 use crate::io::load_mesh;
 use crate::mesh::{Mesh, Vec3};
+use mano::{Mano, ManoModel, Side};
 
 /// A posed hand in the grasp's frame.
 #[derive(Clone, Debug)]
@@ -17,6 +22,8 @@ pub struct HandMesh {
     pub open_faces: Vec<[u32; 3]>,
     /// Watertight faces (MANO: open faces plus the wrist cap).
     pub closed_faces: Vec<[u32; 3]>,
+    /// The 21 keypoints (wrist, then thumb to pinky, base to tip), for parametric hands.
+    pub keypoints: Option<Vec<Vec3>>,
 }
 
 impl HandMesh {
@@ -29,11 +36,41 @@ impl HandMesh {
     }
 }
 
-/// Where a hand model looks for relative paths.
+/// What a hand model needs beyond the record: where relative paths start, and the
+/// MANO folder, whose models are read once per context (per run), not per grasp.
 #[derive(Clone, Debug, Default)]
 pub struct HandContext {
     /// The folder of the grasp file: `mesh` paths are relative to it.
     pub grasp_dir: PathBuf,
+    /// The folder with MANO_RIGHT.npz / MANO_LEFT.npz.
+    pub mano_dir: Option<PathBuf>,
+    /// Right and left model, or why it could not be read; shared by clones.
+    mano: Arc<[ModelSlot; 2]>,
+}
+
+/// A side's MANO model once read, or why it could not be.
+type ModelSlot = OnceLock<std::result::Result<Arc<ManoModel>, String>>;
+
+impl HandContext {
+    pub fn new(grasp_dir: PathBuf, mano_dir: Option<PathBuf>) -> HandContext {
+        HandContext {
+            grasp_dir,
+            mano_dir,
+            mano: Arc::default(),
+        }
+    }
+
+    /// The MANO model of `side`, read on first use.
+    pub fn mano(&self, side: Side) -> Result<Arc<ManoModel>> {
+        self.mano[side as usize]
+            .get_or_init(|| {
+                mano::load_for(self.mano_dir.as_deref(), side)
+                    .map(Arc::new)
+                    .map_err(|e| e.to_string())
+            })
+            .clone()
+            .map_err(crate::error::Error::input)
+    }
 }
 
 pub trait HandModel: Send + Sync {
@@ -67,6 +104,7 @@ impl HandModel for MeshFileHand {
             vertices: mesh.vertices,
             open_faces: mesh.faces.clone(),
             closed_faces: mesh.faces,
+            keypoints: None,
         })
     }
 }
@@ -84,8 +122,9 @@ fn resolve(base: &Path, rel: &str) -> PathBuf {
 pub fn hand_model(name: &str) -> Result<&'static dyn HandModel> {
     match name {
         "mesh" => Ok(&MeshFileHand),
-        "mano" | "open" => Err(crate::error::Error::input(format!(
-            "hand model `{name}` is not in this build yet; give hand meshes (`\"model\": \"mesh\", \"path\": ...`)"
+        "mano" => Ok(&Mano),
+        "open" => Err(crate::error::Error::input(format!(
+            "hand model `{name}` is not in this build yet; give hand meshes (`\"model\": \"mesh\", \"path\": ...`) or MANO parameters (`\"model\": \"mano\"`)"
         ))),
         _ => Err(crate::error::Error::input(format!(
             "unknown hand model `{name}`: use `mesh`, `mano` or `open`"

@@ -1,0 +1,275 @@
+//! MANO-layout forward kinematics and linear blend skinning, as smplx/manopth compute
+//! them: shape and pose blend shapes on the template, joints regressed from the shaped
+//! vertices, transforms chained along the kinematic tree, vertices skinned with the
+//! rest pose removed, then `transl` added. Pure functions over plain arrays, in f64.
+
+use crate::mesh::Vec3;
+
+/// Joints of the MANO layout (wrist, then three per finger).
+pub const N_JOINTS: usize = 16;
+/// Pose values: 3 global orientation + 15 joints x 3 axis-angle.
+pub const N_POSE: usize = 3 * N_JOINTS;
+/// Pose-corrective features: the 9 entries of (R - I) for each non-root joint.
+pub const N_POSE_FEATURES: usize = 9 * (N_JOINTS - 1);
+
+pub type Mat3 = [[f64; 3]; 3];
+
+/// A rigid transform `x -> r x + t`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rigid {
+    pub r: Mat3,
+    pub t: Vec3,
+}
+
+impl Rigid {
+    pub fn apply(&self, p: Vec3) -> Vec3 {
+        let q = mat_vec(&self.r, p);
+        [q[0] + self.t[0], q[1] + self.t[1], q[2] + self.t[2]]
+    }
+
+    fn then(&self, child: &Rigid) -> Rigid {
+        Rigid {
+            r: mat_mul(&self.r, &child.r),
+            t: self.apply(child.t),
+        }
+    }
+}
+
+/// The arrays of a MANO-layout model that posing needs.
+#[derive(Clone, Debug)]
+pub struct Rig {
+    pub v_template: Vec<Vec3>,
+    /// (V, 3, K) row-major: K shape components.
+    pub shapedirs: Vec<f64>,
+    pub n_betas: usize,
+    /// (V, 3, 135) row-major, or empty for a model without pose correctives.
+    pub posedirs: Vec<f64>,
+    /// (16, V) row-major, dense.
+    pub j_regressor: Vec<f64>,
+    /// (V, 16) row-major.
+    pub weights: Vec<f64>,
+    /// Parent of each joint; the root's is `None`. Parents come before children.
+    pub parents: [Option<usize>; N_JOINTS],
+}
+
+/// A posed hand: vertices and the 16 joint positions, both with `transl` added.
+#[derive(Clone, Debug)]
+pub struct Posed {
+    pub vertices: Vec<Vec3>,
+    pub joints: Vec<Vec3>,
+}
+
+/// The full 48-value pose from a record's `global_orient` and `hand_pose`: either
+/// 3 + 45 values or 48 in `hand_pose` alone (global orientation first); absent parts
+/// are zero. Only axis-angle is accepted: PCA coefficients (fewer than 45 values) are not.
+pub fn full_pose(
+    global_orient: Option<&[f64]>,
+    hand_pose: Option<&[f64]>,
+) -> Result<[f64; N_POSE], String> {
+    let mut pose = [0.0; N_POSE];
+    match (global_orient, hand_pose) {
+        (Some(g), Some(h)) if h.len() == N_POSE => {
+            return Err(format!(
+                "hand.hand_pose has 48 values (global orientation included) and hand.global_orient is also given ({} values): give one",
+                g.len()
+            ))
+        }
+        (None, Some(h)) if h.len() == N_POSE => pose.copy_from_slice(h),
+        (g, h) => {
+            if let Some(g) = g {
+                if g.len() != 3 {
+                    return Err(format!(
+                        "hand.global_orient has {} values, not 3 (axis-angle)",
+                        g.len()
+                    ));
+                }
+                pose[..3].copy_from_slice(g);
+            }
+            if let Some(h) = h {
+                if h.len() != N_POSE - 3 {
+                    return Err(format!(
+                        "hand.hand_pose has {} values: give 45 axis-angle values (15 joints x 3) or 48 with the global orientation first; PCA poses are not accepted",
+                        h.len()
+                    ));
+                }
+                pose[3..].copy_from_slice(h);
+            }
+        }
+    }
+    Ok(pose)
+}
+
+/// Rotation matrix of an axis-angle vector (Rodrigues' formula).
+pub fn rodrigues(aa: [f64; 3]) -> Mat3 {
+    let theta = (aa[0] * aa[0] + aa[1] * aa[1] + aa[2] * aa[2]).sqrt();
+    if theta < 1e-12 {
+        // First order: I + [aa]x, exact to O(theta^2).
+        return [
+            [1.0, -aa[2], aa[1]],
+            [aa[2], 1.0, -aa[0]],
+            [-aa[1], aa[0], 1.0],
+        ];
+    }
+    let k = [aa[0] / theta, aa[1] / theta, aa[2] / theta];
+    let (s, c) = theta.sin_cos();
+    let v = 1.0 - c;
+    [
+        [
+            c + k[0] * k[0] * v,
+            k[0] * k[1] * v - k[2] * s,
+            k[0] * k[2] * v + k[1] * s,
+        ],
+        [
+            k[1] * k[0] * v + k[2] * s,
+            c + k[1] * k[1] * v,
+            k[1] * k[2] * v - k[0] * s,
+        ],
+        [
+            k[2] * k[0] * v - k[1] * s,
+            k[2] * k[1] * v + k[0] * s,
+            c + k[2] * k[2] * v,
+        ],
+    ]
+}
+
+/// Template plus shape blend shapes: v + shapedirs . betas (betas may be shorter than K).
+pub fn shape(rig: &Rig, betas: &[f64]) -> Vec<Vec3> {
+    let k = rig.n_betas;
+    rig.v_template
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let mut p = *v;
+            for (c, pc) in p.iter_mut().enumerate() {
+                let dirs = &rig.shapedirs[(i * 3 + c) * k..(i * 3 + c + 1) * k];
+                *pc += dirs.iter().zip(betas).map(|(d, b)| d * b).sum::<f64>();
+            }
+            p
+        })
+        .collect()
+}
+
+/// Joint positions regressed from (shaped, unposed) vertices.
+pub fn regress_joints(j_regressor: &[f64], vertices: &[Vec3]) -> Vec<Vec3> {
+    let n = vertices.len();
+    (0..N_JOINTS)
+        .map(|j| {
+            let row = &j_regressor[j * n..(j + 1) * n];
+            let mut p = [0.0; 3];
+            for (w, v) in row.iter().zip(vertices) {
+                for c in 0..3 {
+                    p[c] += w * v[c];
+                }
+            }
+            p
+        })
+        .collect()
+}
+
+/// MANO's pose-corrective features: for joints 1..15, (R - I) row-major.
+pub fn pose_features(rotations: &[Mat3]) -> [f64; N_POSE_FEATURES] {
+    let mut f = [0.0; N_POSE_FEATURES];
+    for (j, r) in rotations[1..].iter().enumerate() {
+        for a in 0..3 {
+            for b in 0..3 {
+                f[9 * j + 3 * a + b] = r[a][b] - if a == b { 1.0 } else { 0.0 };
+            }
+        }
+    }
+    f
+}
+
+/// Adds posedirs . features to the vertices (no-op for a model without posedirs).
+pub fn add_pose_blend(vertices: &mut [Vec3], posedirs: &[f64], features: &[f64]) {
+    if posedirs.is_empty() {
+        return;
+    }
+    let k = features.len();
+    for (i, v) in vertices.iter_mut().enumerate() {
+        for (c, vc) in v.iter_mut().enumerate() {
+            let dirs = &posedirs[(i * 3 + c) * k..(i * 3 + c + 1) * k];
+            *vc += dirs.iter().zip(features).map(|(d, f)| d * f).sum::<f64>();
+        }
+    }
+}
+
+/// Global transform of each joint: the parent's times [R_j | J_j - J_parent]
+/// (the root: [R_0 | J_0]).
+pub fn forward(parents: &[Option<usize>], rotations: &[Mat3], joints: &[Vec3]) -> Vec<Rigid> {
+    let mut global: Vec<Rigid> = Vec::with_capacity(joints.len());
+    for (j, (r, p)) in rotations.iter().zip(joints).enumerate() {
+        let g = match parents[j] {
+            None => Rigid { r: *r, t: *p },
+            Some(pj) => {
+                let q = joints[pj];
+                global[pj].then(&Rigid {
+                    r: *r,
+                    t: [p[0] - q[0], p[1] - q[1], p[2] - q[2]],
+                })
+            }
+        };
+        global.push(g);
+    }
+    global
+}
+
+/// Linear blend skinning with the rest pose removed: each joint moves a vertex by
+/// G_j * translate(-J_j), blended by the skinning weights (V, 16).
+pub fn skin(vertices: &[Vec3], weights: &[f64], global: &[Rigid], joints: &[Vec3]) -> Vec<Vec3> {
+    let n = global.len();
+    let rel: Vec<Rigid> = global
+        .iter()
+        .zip(joints)
+        .map(|(g, p)| {
+            let rp = mat_vec(&g.r, *p);
+            Rigid {
+                r: g.r,
+                t: [g.t[0] - rp[0], g.t[1] - rp[1], g.t[2] - rp[2]],
+            }
+        })
+        .collect();
+    vertices
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let mut out = [0.0; 3];
+            for (w, a) in weights[i * n..(i + 1) * n].iter().zip(&rel) {
+                if *w != 0.0 {
+                    let q = a.apply(*v);
+                    for c in 0..3 {
+                        out[c] += w * q[c];
+                    }
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+/// Poses the rig: `pose` is the full 48 axis-angle values (mean already added).
+pub fn pose_rig(rig: &Rig, pose: &[f64; N_POSE], betas: &[f64], transl: Vec3) -> Posed {
+    let rotations: Vec<Mat3> = pose
+        .chunks_exact(3)
+        .map(|a| rodrigues([a[0], a[1], a[2]]))
+        .collect();
+    let mut rest = shape(rig, betas);
+    let joints = regress_joints(&rig.j_regressor, &rest);
+    add_pose_blend(&mut rest, &rig.posedirs, &pose_features(&rotations));
+    let global = forward(&rig.parents, &rotations, &joints);
+    let add = |p: Vec3| [p[0] + transl[0], p[1] + transl[1], p[2] + transl[2]];
+    Posed {
+        vertices: skin(&rest, &rig.weights, &global, &joints)
+            .into_iter()
+            .map(add)
+            .collect(),
+        joints: global.iter().map(|g| add(g.t)).collect(),
+    }
+}
+
+fn mat_vec(m: &Mat3, p: Vec3) -> Vec3 {
+    [0, 1, 2].map(|a| m[a][0] * p[0] + m[a][1] * p[1] + m[a][2] * p[2])
+}
+
+fn mat_mul(a: &Mat3, b: &Mat3) -> Mat3 {
+    [0, 1, 2].map(|i| [0, 1, 2].map(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
+}

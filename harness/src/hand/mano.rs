@@ -1,0 +1,403 @@
+//! `hand.model = "mano"`: the user's MANO model, read from the `.npz` conversion that
+//! smplx/manopth users make (`MANO_RIGHT.npz`, `MANO_LEFT.npz` in the MANO folder).
+//! Poses are 45 axis-angle articulation values (PCA coefficients are not accepted, so
+//! `hands_components` is not read).
+
+use std::io::Read;
+use std::path::Path;
+
+use npyz::npz::NpzArchive;
+use npyz::{NpyFile, Order};
+
+use super::kinematics::{full_pose, pose_rig, Rig, N_JOINTS, N_POSE, N_POSE_FEATURES};
+use super::{HandContext, HandMesh, HandModel};
+use crate::error::{Error, Result};
+use crate::grasp::HandSpec;
+use crate::mesh::Vec3;
+
+/// Vertices of the MANO topology; the index facts below need it.
+pub const N_VERTICES: usize = 778;
+
+/// MANO's parents (shared/reference/mano_indices.json `parents_16`).
+const PARENTS: [Option<usize>; N_JOINTS] = [
+    None,
+    Some(0),
+    Some(1),
+    Some(2),
+    Some(0),
+    Some(4),
+    Some(5),
+    Some(0),
+    Some(7),
+    Some(8),
+    Some(0),
+    Some(10),
+    Some(11),
+    Some(0),
+    Some(13),
+    Some(14),
+];
+
+/// Faces that close the right hand's wrist (`wrist_cap_faces_right`).
+pub const WRIST_CAP_RIGHT: [[u32; 3]; 14] = [
+    [92, 38, 122],
+    [234, 92, 122],
+    [239, 234, 122],
+    [279, 239, 122],
+    [215, 279, 122],
+    [215, 122, 118],
+    [215, 118, 117],
+    [215, 117, 119],
+    [215, 119, 120],
+    [215, 120, 108],
+    [215, 108, 79],
+    [215, 79, 78],
+    [215, 78, 121],
+    [214, 215, 121],
+];
+
+/// Fingertip vertices (thumb, index, middle, ring, pinky) as manopth takes them; it
+/// uses 445 for the left hand's middle tip.
+pub const TIPS_RIGHT: [usize; 5] = [745, 317, 444, 556, 673];
+pub const TIPS_LEFT: [usize; 5] = [745, 317, 445, 556, 673];
+
+/// The 16 joints then the 5 tips, reordered to wrist, thumb1-4, index1-4, middle1-4,
+/// ring1-4, pinky1-4 (`keypoints_21_from_16_plus_tips`).
+pub const KEYPOINTS_21: [usize; 21] = [
+    0, 13, 14, 15, 16, 1, 2, 3, 17, 4, 5, 6, 18, 10, 11, 12, 19, 7, 8, 9, 20,
+];
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    Right,
+    Left,
+}
+
+impl Side {
+    pub fn parse(side: Option<&str>) -> Result<Side> {
+        match side.unwrap_or("right") {
+            "right" => Ok(Side::Right),
+            "left" => Ok(Side::Left),
+            s => Err(Error::input(format!(
+                "hand.side `{s}` is not `right` or `left`"
+            ))),
+        }
+    }
+
+    pub fn file_stem(self) -> &'static str {
+        match self {
+            Side::Right => "MANO_RIGHT",
+            Side::Left => "MANO_LEFT",
+        }
+    }
+}
+
+/// One hand of the user's MANO model.
+#[derive(Clone, Debug)]
+pub struct ManoModel {
+    pub side: Side,
+    pub rig: Rig,
+    pub faces: Vec<[u32; 3]>,
+    /// Added to the articulation pose unless `flat_hand_mean`.
+    pub hands_mean: [f64; N_POSE - 3],
+}
+
+/// How to make the `.npz` this build reads, for the error messages.
+const CONVERT: &str = "python -c \"import pickle, numpy as np; d = pickle.load(open('MANO_RIGHT.pkl', 'rb'), encoding='latin1'); np.savez('MANO_RIGHT.npz', **{k: np.array(d[k].todense() if hasattr(d[k], 'todense') else d[k]) for k in ['v_template', 'shapedirs', 'posedirs', 'J_regressor', 'weights', 'kintree_table', 'f', 'hands_components', 'hands_mean']})\" (needs chumpy and scipy; the same for MANO_LEFT)";
+
+impl ManoModel {
+    /// Loads `MANO_RIGHT.npz` or `MANO_LEFT.npz` from the MANO folder.
+    pub fn load(dir: &Path, side: Side) -> Result<ManoModel> {
+        if !dir.is_dir() {
+            return Err(Error::file(
+                dir,
+                "MANO folder not found (--mano-dir / GRASPBENCH_MANO_DIR)",
+            ));
+        }
+        let stem = side.file_stem();
+        let path = dir.join(format!("{stem}.npz"));
+        if !path.exists() {
+            let pkl = dir.join(format!("{stem}.pkl"));
+            return Err(if pkl.exists() {
+                Error::file(
+                    &pkl,
+                    format!("this build reads the .npz conversion of MANO, not the .pkl: make {stem}.npz next to it with {CONVERT}"),
+                )
+            } else {
+                Error::file(
+                    &path,
+                    format!(
+                        "not found: the MANO folder needs {stem}.npz (from {stem}.pkl: {CONVERT})"
+                    ),
+                )
+            });
+        }
+        Self::read(&path, side)
+    }
+
+    /// Reads and checks one `.npz` file.
+    pub fn read(path: &Path, side: Side) -> Result<ManoModel> {
+        let mut npz = NpzArchive::open(path)
+            .map_err(|e| Error::file(path, format!("not a readable .npz: {e}")))?;
+        let mut get = |name: &str, required: bool| -> Result<Option<Array>> {
+            let file = npz
+                .by_name(name)
+                .map_err(|e| Error::file(path, format!("array `{name}`: {e}")))?;
+            match file {
+                Some(f) => Array::read(f)
+                    .map(Some)
+                    .map_err(|e| Error::file(path, format!("array `{name}`: {e}"))),
+                None if required => Err(Error::file(path, format!("array `{name}` is missing"))),
+                None => Ok(None),
+            }
+        };
+        let bad = |name: &str, want: &str, a: &Array| {
+            Error::file(
+                path,
+                format!("array `{name}` has shape {:?}, expected {want}", a.shape),
+            )
+        };
+        let v = N_VERTICES as u64;
+        let j = N_JOINTS as u64;
+        let arrays = (
+            get("v_template", true)?.unwrap(),
+            get("shapedirs", false)?,
+            get("posedirs", false)?,
+            get("J_regressor", true)?.unwrap(),
+            get("weights", true)?.unwrap(),
+            get("kintree_table", true)?.unwrap(),
+            get("f", true)?.unwrap(),
+            get("hands_mean", true)?.unwrap(),
+        );
+        let (v_template, shapedirs, posedirs, j_regressor, weights, kintree, f, mean) = arrays;
+        if v_template.shape != [v, 3] {
+            return Err(bad("v_template", "(778, 3)", &v_template));
+        }
+        let (shapedirs, n_betas) = match shapedirs {
+            Some(s) if s.shape.len() == 3 && s.shape[..2] == [v, 3] => {
+                let k = s.shape[2] as usize;
+                (s.values, k)
+            }
+            Some(s) => return Err(bad("shapedirs", "(778, 3, K)", &s)),
+            None => (Vec::new(), 0),
+        };
+        let posedirs = match posedirs {
+            Some(p) if p.shape == [v, 3, N_POSE_FEATURES as u64] => p.values,
+            Some(p) => return Err(bad("posedirs", "(778, 3, 135)", &p)),
+            None => Vec::new(),
+        };
+        if j_regressor.shape != [j, v] {
+            return Err(bad(
+                "J_regressor",
+                "(16, 778), dense (convert a sparse one with .todense())",
+                &j_regressor,
+            ));
+        }
+        if weights.shape != [v, j] {
+            return Err(bad("weights", "(778, 16)", &weights));
+        }
+        if kintree.shape != [2, j] {
+            return Err(bad("kintree_table", "(2, 16)", &kintree));
+        }
+        // Row 0 holds the parents; the root's is -1 or 2^32 - 1, so only the others count.
+        let parents_ok = PARENTS
+            .iter()
+            .zip(&kintree.values[..N_JOINTS])
+            .all(|(want, got)| want.is_none_or(|p| p as f64 == *got));
+        if !parents_ok {
+            return Err(Error::file(
+                path,
+                format!(
+                    "array `kintree_table` has parents {:?}, not MANO's joint layout",
+                    &kintree.values[..N_JOINTS]
+                ),
+            ));
+        }
+        if f.shape.len() != 2 || f.shape[1] != 3 {
+            return Err(bad("f", "(F, 3)", &f));
+        }
+        let faces = f
+            .values
+            .chunks_exact(3)
+            .map(|t| {
+                let idx = [t[0] as u32, t[1] as u32, t[2] as u32];
+                let valid = t
+                    .iter()
+                    .all(|x| x.fract() == 0.0 && *x >= 0.0 && *x < v as f64);
+                valid.then_some(idx).ok_or_else(|| {
+                    Error::file(path, format!("array `f` has a face {t:?} outside 0..778"))
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        if mean.values.len() != N_POSE - 3 {
+            return Err(bad("hands_mean", "(45,)", &mean));
+        }
+        let mut hands_mean = [0.0; N_POSE - 3];
+        hands_mean.copy_from_slice(&mean.values);
+        let all = [
+            ("v_template", &v_template.values),
+            ("shapedirs", &shapedirs),
+            ("posedirs", &posedirs),
+            ("J_regressor", &j_regressor.values),
+            ("weights", &weights.values),
+            ("hands_mean", &mean.values),
+        ];
+        if let Some((name, _)) = all.iter().find(|(_, a)| a.iter().any(|x| !x.is_finite())) {
+            return Err(Error::file(
+                path,
+                format!("array `{name}` has a NaN or infinite value"),
+            ));
+        }
+        Ok(ManoModel {
+            side,
+            rig: Rig {
+                v_template: v_template
+                    .values
+                    .chunks_exact(3)
+                    .map(|p| [p[0], p[1], p[2]])
+                    .collect(),
+                shapedirs,
+                n_betas,
+                posedirs,
+                j_regressor: j_regressor.values,
+                weights: weights.values,
+                parents: PARENTS,
+            },
+            faces,
+            hands_mean,
+        })
+    }
+
+    /// Poses the hand of a grasp record.
+    pub fn build(&self, spec: &HandSpec) -> Result<HandMesh> {
+        let mut pose = full_pose(spec.global_orient.as_deref(), spec.hand_pose.as_deref())
+            .map_err(Error::input)?;
+        if !spec.flat_hand_mean.unwrap_or(false) {
+            for (p, m) in pose[3..].iter_mut().zip(&self.hands_mean) {
+                *p += m;
+            }
+        }
+        let betas = spec.betas.as_deref().unwrap_or(&[]);
+        if betas.len() > self.rig.n_betas {
+            return Err(Error::input(format!(
+                "hand.betas has {} values; this MANO model has {} shape components",
+                betas.len(),
+                self.rig.n_betas
+            )));
+        }
+        let transl: Vec3 = match spec.transl.as_deref() {
+            None => [0.0; 3],
+            Some([x, y, z]) => [*x, *y, *z],
+            Some(t) => {
+                return Err(Error::input(format!(
+                    "hand.transl has {} values, not 3",
+                    t.len()
+                )))
+            }
+        };
+        let posed = pose_rig(&self.rig, &pose, betas, transl);
+        let tips = match self.side {
+            Side::Right => TIPS_RIGHT,
+            Side::Left => TIPS_LEFT,
+        };
+        let mut points = posed.joints;
+        points.extend(tips.iter().map(|&i| posed.vertices[i]));
+        let keypoints = KEYPOINTS_21.iter().map(|&i| points[i]).collect();
+        let mut closed_faces = self.faces.clone();
+        closed_faces.extend(WRIST_CAP_RIGHT.iter().map(|&[a, b, c]| match self.side {
+            Side::Right => [a, b, c],
+            Side::Left => [c, b, a],
+        }));
+        Ok(HandMesh {
+            vertices: posed.vertices,
+            open_faces: self.faces.clone(),
+            closed_faces,
+            keypoints: Some(keypoints),
+        })
+    }
+}
+
+/// `hand.model = "mano"`: the model comes from the run's MANO folder, read once.
+pub struct Mano;
+
+impl HandModel for Mano {
+    fn name(&self) -> &'static str {
+        "mano"
+    }
+
+    fn build(&self, spec: &HandSpec, ctx: &HandContext) -> Result<HandMesh> {
+        ctx.mano(Side::parse(spec.side.as_deref())?)?.build(spec)
+    }
+}
+
+/// A numeric array in C order, as f64.
+struct Array {
+    shape: Vec<u64>,
+    values: Vec<f64>,
+}
+
+impl Array {
+    fn read<R: Read>(file: NpyFile<R>) -> std::io::Result<Array> {
+        let shape = file.shape().to_vec();
+        let order = file.order();
+        let values = numeric(file)?;
+        let values = match order {
+            Order::C => values,
+            Order::Fortran => to_c_order(&values, &shape),
+        };
+        Ok(Array { shape, values })
+    }
+}
+
+/// Reads any float or integer dtype as f64 (the conversions store f32 or f64 arrays
+/// and int32, int64 or uint32 indices).
+fn numeric<R: Read>(file: NpyFile<R>) -> std::io::Result<Vec<f64>> {
+    macro_rules! try_as {
+        ($file:expr, $($t:ty),*) => {{
+            let file = $file;
+            $(let file = match file.try_data::<$t>() {
+                Ok(r) => return r.map(|x| x.map(|x| x as f64)).collect(),
+                Err(f) => f,
+            };)*
+            Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!("dtype {} is not a number type", file.dtype().descr()),
+            ))
+        }};
+    }
+    try_as!(file, f64, f32, i64, i32, u32, u64, i16, u16, i8, u8)
+}
+
+/// Fortran-ordered values (first index fastest) rearranged to C order.
+fn to_c_order(values: &[f64], shape: &[u64]) -> Vec<f64> {
+    let shape: Vec<usize> = shape.iter().map(|&s| s as usize).collect();
+    let mut index = vec![0usize; shape.len()];
+    let mut out = Vec::with_capacity(values.len());
+    for _ in 0..values.len() {
+        let (mut offset, mut stride) = (0, 1);
+        for (i, s) in index.iter().zip(&shape) {
+            offset += i * stride;
+            stride *= s;
+        }
+        out.push(values[offset]);
+        for d in (0..shape.len()).rev() {
+            index[d] += 1;
+            if index[d] < shape[d] {
+                break;
+            }
+            index[d] = 0;
+        }
+    }
+    out
+}
+
+/// Where `ctx` finds a side's model: the MANO folder, or why there is none.
+pub(super) fn load_for(dir: Option<&Path>, side: Side) -> Result<ManoModel> {
+    let dir = dir.ok_or_else(|| {
+        Error::input(format!(
+            "hand.model `mano` needs the MANO model: pass --mano-dir DIR or set GRASPBENCH_MANO_DIR to the folder with {}.npz",
+            side.file_stem()
+        ))
+    })?;
+    ManoModel::load(dir, side)
+}

@@ -1,0 +1,463 @@
+//! The `mano` hand model on MANO-structured files made here with small random contents
+//! (MANO's 778-vertex, 16-joint layout, so the real tip and wrist indices apply): the
+//! posed hand against closed forms computed in the test with explicit matrices.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use harness::evaluate::{EvalOptions, Evaluator};
+use harness::grasp::{parse_line, HandSpec};
+use harness::hand::mano::{ManoModel, Side, WRIST_CAP_RIGHT};
+use harness::hand::{hand_model, HandContext, HandMesh};
+use harness::objects::ObjectSet;
+use harness::protocol::by_name;
+use npyz::npz::NpzWriter;
+use npyz::WriterBuilder;
+
+const V: usize = 778;
+const J: usize = 16;
+const PARENTS: [i64; J] = [-1, 0, 1, 2, 0, 4, 5, 0, 7, 8, 0, 10, 11, 0, 13, 14];
+/// Skinned to index3 (joint 3) alone.
+const RIGID_VERTEX: usize = 500;
+
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn sym(&mut self, scale: f64) -> f64 {
+        (2.0 * self.next() - 1.0) * scale
+    }
+}
+
+/// Arrays by name: shape and row-major values.
+type Arrays = BTreeMap<&'static str, (Vec<u64>, Vec<f64>)>;
+
+fn filled(shape: Vec<u64>, f: impl FnMut(usize) -> f64) -> (Vec<u64>, Vec<f64>) {
+    let n = shape.iter().product::<u64>() as usize;
+    (shape, (0..n).map(f).collect())
+}
+
+fn random_model(seed: u64) -> Arrays {
+    let mut rng = Rng(seed);
+    let (v, j) = (V as u64, J as u64);
+    let mut a = Arrays::new();
+    a.insert("v_template", filled(vec![v, 3], |_| rng.sym(0.05)));
+    a.insert("shapedirs", filled(vec![v, 3, 10], |_| rng.sym(0.002)));
+    a.insert("posedirs", filled(vec![v, 3, 135], |_| rng.sym(0.002)));
+    // Each joint averages four vertices: well conditioned, rows sum to 1.
+    let regressor = |k: usize| {
+        let i = k % V;
+        if i % J == k / V && i < 4 * J {
+            0.25
+        } else {
+            0.0
+        }
+    };
+    a.insert("J_regressor", filled(vec![j, v], regressor));
+    let mut weights: Vec<f64> = (0..V * J).map(|_| rng.next()).collect();
+    for (i, row) in weights.chunks_exact_mut(J).enumerate() {
+        if i == RIGID_VERTEX {
+            row.iter_mut()
+                .enumerate()
+                .for_each(|(j, w)| *w = if j == 3 { 1.0 } else { 0.0 });
+        }
+        let s: f64 = row.iter().sum();
+        row.iter_mut().for_each(|w| *w /= s);
+    }
+    a.insert("weights", (vec![v, j], weights));
+    let kintree = PARENTS
+        .iter()
+        .map(|&p| p as f64)
+        .chain((0..J).map(|j| j as f64));
+    a.insert("kintree_table", (vec![2, j], kintree.collect()));
+    a.insert(
+        "f",
+        filled(vec![1538, 3], |_| (rng.next() * V as f64).floor()),
+    );
+    a.insert("hands_components", filled(vec![45, 45], |_| rng.sym(1.0)));
+    a.insert("hands_mean", filled(vec![45], |_| rng.sym(0.3)));
+    a
+}
+
+fn write_npz(path: &Path, arrays: &Arrays) {
+    write_npz_with(path, arrays, &[]);
+}
+
+/// Writes the arrays as numpy would: f64, integer `f` (uint32) and `kintree_table`
+/// (int64); the 2-d arrays named in `fortran` in Fortran order.
+fn write_npz_with(path: &Path, arrays: &Arrays, fortran: &[&str]) {
+    let mut npz = NpzWriter::create(path).unwrap();
+    for (name, (shape, values)) in arrays {
+        match *name {
+            "f" => {
+                let w = npz.array::<u32>(name, Default::default()).unwrap();
+                let mut w = w.default_dtype().shape(shape).begin_nd().unwrap();
+                w.extend(values.iter().map(|&x| x as u32)).unwrap();
+                w.finish().unwrap();
+            }
+            "kintree_table" => {
+                let w = npz.array::<i64>(name, Default::default()).unwrap();
+                let mut w = w.default_dtype().shape(shape).begin_nd().unwrap();
+                w.extend(values.iter().map(|&x| x as i64)).unwrap();
+                w.finish().unwrap();
+            }
+            _ if fortran.contains(name) => {
+                let (rows, cols) = (shape[0] as usize, shape[1] as usize);
+                let w = npz.array::<f64>(name, Default::default()).unwrap();
+                let w = w.default_dtype().order(npyz::Order::Fortran);
+                let mut w = w.shape(shape).begin_nd().unwrap();
+                let column_major =
+                    (0..cols).flat_map(|c| (0..rows).map(move |i| values[i * cols + c]));
+                w.extend(column_major).unwrap();
+                w.finish().unwrap();
+            }
+            _ => {
+                let w = npz.array::<f64>(name, Default::default()).unwrap();
+                let mut w = w.default_dtype().shape(shape).begin_nd().unwrap();
+                w.extend(values.iter().copied()).unwrap();
+                w.finish().unwrap();
+            }
+        }
+    }
+}
+
+/// A MANO folder with both hands (the left one from another seed).
+fn mano_dir() -> (tempfile::TempDir, Arrays, Arrays) {
+    let dir = tempfile::tempdir().unwrap();
+    let (right, left) = (random_model(0x9e37_79b9), random_model(0x51ed_2701));
+    write_npz(&dir.path().join("MANO_RIGHT.npz"), &right);
+    write_npz(&dir.path().join("MANO_LEFT.npz"), &left);
+    (dir, right, left)
+}
+
+fn build(ctx: &HandContext, spec: serde_json::Value) -> Result<HandMesh, String> {
+    let spec: HandSpec = serde_json::from_value(spec).unwrap();
+    hand_model("mano")
+        .and_then(|m| m.build(&spec, ctx))
+        .map_err(|e| e.to_string())
+}
+
+fn ctx(dir: &Path) -> HandContext {
+    HandContext::new(dir.to_path_buf(), Some(dir.to_path_buf()))
+}
+
+fn vertex(a: &Arrays, name: &str, i: usize) -> [f64; 3] {
+    let v = &a[name].1;
+    [v[3 * i], v[3 * i + 1], v[3 * i + 2]]
+}
+
+fn assert_close(got: [f64; 3], want: [f64; 3], what: &str) {
+    let d = (0..3).map(|c| (got[c] - want[c]).abs()).fold(0.0, f64::max);
+    assert!(d < 1e-12, "{what}: {got:?} vs {want:?}");
+}
+
+/// The rest joints J_regressor . v, computed here.
+fn rest_joints(a: &Arrays, v: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    let r = &a["J_regressor"].1;
+    (0..J)
+        .map(|j| {
+            let mut p = [0.0; 3];
+            for (i, q) in v.iter().enumerate() {
+                for c in 0..3 {
+                    p[c] += r[j * V + i] * q[c];
+                }
+            }
+            p
+        })
+        .collect()
+}
+
+type M3 = [[f64; 3]; 3];
+
+fn rot_z(t: f64) -> M3 {
+    [
+        [t.cos(), -t.sin(), 0.0],
+        [t.sin(), t.cos(), 0.0],
+        [0.0, 0.0, 1.0],
+    ]
+}
+
+fn rot_x(t: f64) -> M3 {
+    [
+        [1.0, 0.0, 0.0],
+        [0.0, t.cos(), -t.sin()],
+        [0.0, t.sin(), t.cos()],
+    ]
+}
+
+fn mul(m: &M3, p: [f64; 3]) -> [f64; 3] {
+    [0, 1, 2].map(|a| (0..3).map(|b| m[a][b] * p[b]).sum())
+}
+
+fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+#[test]
+fn zero_pose_gives_the_template_plus_transl() {
+    let (dir, right, _) = mano_dir();
+    let t = [0.1, -0.2, 0.3];
+    let h = build(
+        &ctx(dir.path()),
+        serde_json::json!({"model": "mano", "flat_hand_mean": true, "transl": t}),
+    )
+    .unwrap();
+    assert_eq!(h.vertices.len(), V);
+    for (i, p) in h.vertices.iter().enumerate() {
+        assert_close(*p, add(vertex(&right, "v_template", i), t), "vertex");
+    }
+    let tmpl: Vec<_> = (0..V).map(|i| vertex(&right, "v_template", i)).collect();
+    let joints = rest_joints(&right, &tmpl);
+    let k = h.keypoints.as_ref().unwrap();
+    assert_eq!(k.len(), 21);
+    assert_close(k[0], add(joints[0], t), "wrist keypoint");
+    assert_close(k[1], add(joints[13], t), "thumb1 keypoint");
+    assert_close(k[4], h.vertices[745], "thumb tip keypoint");
+    assert_close(k[20], h.vertices[673], "pinky tip keypoint");
+    assert_eq!(h.open_faces.len(), 1538);
+    assert_eq!(&h.closed_faces[..1538], &h.open_faces[..]);
+    assert_eq!(&h.closed_faces[1538..], &WRIST_CAP_RIGHT[..]);
+}
+
+#[test]
+fn a_bent_joint_matches_the_hand_computation() {
+    let (dir, right, _) = mano_dir();
+    let (alpha, theta) = (0.4, 0.9);
+    let t = [0.01, 0.02, -0.03];
+    let mut hand_pose = vec![0.0; 45];
+    hand_pose[3..6].copy_from_slice(&[0.0, 0.0, theta]); // joint 2 (index2) about z
+    let h = build(
+        &ctx(dir.path()),
+        serde_json::json!({"model": "mano", "flat_hand_mean": true, "transl": t,
+            "global_orient": [alpha, 0.0, 0.0], "hand_pose": hand_pose}),
+    )
+    .unwrap();
+    let (rg, r) = (rot_x(alpha), rot_z(theta));
+    let tmpl: Vec<_> = (0..V).map(|i| vertex(&right, "v_template", i)).collect();
+    let jt = rest_joints(&right, &tmpl);
+    // Chain: G_3 * translate(-J_3) p = J_0 + Rg (J_2 - J_0 + R (p - J_2)).
+    let chain = |p: [f64; 3]| {
+        add(
+            add(
+                jt[0],
+                mul(&rg, add(sub(jt[2], jt[0]), mul(&r, sub(p, jt[2])))),
+            ),
+            t,
+        )
+    };
+    let k = h.keypoints.as_ref().unwrap();
+    assert_close(k[7], chain(jt[3]), "index3 joint");
+    assert_close(
+        k[6],
+        add(add(jt[0], mul(&rg, sub(jt[2], jt[0]))), t),
+        "index2 joint",
+    );
+    assert_close(
+        k[9],
+        add(add(jt[0], mul(&rg, sub(jt[4], jt[0]))), t),
+        "middle1 joint",
+    );
+    // The rigid vertex: template plus posedirs . (R - I) of joint 2 (features 9..18).
+    let pd = &right["posedirs"].1;
+    let mut rest = tmpl[RIGID_VERTEX];
+    for (c, rc) in rest.iter_mut().enumerate() {
+        for a in 0..3 {
+            for b in 0..3 {
+                let f = r[a][b] - (a == b) as u8 as f64;
+                *rc += pd[(RIGID_VERTEX * 3 + c) * 135 + 9 + 3 * a + b] * f;
+            }
+        }
+    }
+    assert_close(
+        h.vertices[RIGID_VERTEX],
+        chain(rest),
+        "vertex skinned to index3",
+    );
+}
+
+#[test]
+fn betas_shift_the_vertices_by_the_shape_blend_shapes() {
+    let (dir, right, _) = mano_dir();
+    let betas = [0.5, -1.0, 2.0];
+    let h = build(
+        &ctx(dir.path()),
+        serde_json::json!({"model": "mano", "flat_hand_mean": true, "betas": betas}),
+    )
+    .unwrap();
+    let sd = &right["shapedirs"].1;
+    for (i, p) in h.vertices.iter().enumerate() {
+        let want = [0, 1, 2].map(|c| {
+            vertex(&right, "v_template", i)[c]
+                + (0..3)
+                    .map(|k| sd[(i * 3 + c) * 10 + k] * betas[k])
+                    .sum::<f64>()
+        });
+        assert_close(*p, want, "shaped vertex");
+    }
+    let err = build(
+        &ctx(dir.path()),
+        serde_json::json!({"model": "mano", "betas": vec![0.0; 11]}),
+    )
+    .unwrap_err();
+    assert!(err.contains("betas has 11 values"), "{err}");
+}
+
+#[test]
+fn pose_inputs_and_the_mean_agree() {
+    let (dir, right, _) = mano_dir();
+    let c = ctx(dir.path());
+    let mut rng = Rng(7);
+    let g: Vec<f64> = (0..3).map(|_| rng.sym(1.0)).collect();
+    let p: Vec<f64> = (0..45).map(|_| rng.sym(0.5)).collect();
+    let full: Vec<f64> = g.iter().chain(&p).copied().collect();
+    let split = build(
+        &c,
+        serde_json::json!({"model": "mano", "global_orient": g, "hand_pose": p}),
+    );
+    let one = build(&c, serde_json::json!({"model": "mano", "hand_pose": full}));
+    assert_eq!(split.unwrap().vertices, one.unwrap().vertices);
+    // flat_hand_mean false (the default) adds hands_mean.
+    let mean = &right["hands_mean"].1;
+    let with_mean: Vec<f64> = p.iter().zip(mean).map(|(a, b)| a + b).collect();
+    let default = build(
+        &c,
+        serde_json::json!({"model": "mano", "global_orient": g, "hand_pose": p}),
+    );
+    let flat = build(
+        &c,
+        serde_json::json!({"model": "mano", "global_orient": g, "hand_pose": with_mean, "flat_hand_mean": true}),
+    );
+    assert_eq!(default.unwrap().vertices, flat.unwrap().vertices);
+    let err = build(
+        &c,
+        serde_json::json!({"model": "mano", "hand_pose": vec![0.0; 12]}),
+    )
+    .unwrap_err();
+    assert!(err.contains("PCA poses are not accepted"), "{err}");
+}
+
+#[test]
+fn the_left_hand_has_its_own_model_and_a_reversed_cap() {
+    let (dir, _, left) = mano_dir();
+    let h = build(
+        &ctx(dir.path()),
+        serde_json::json!({"model": "mano", "side": "left", "flat_hand_mean": true}),
+    )
+    .unwrap();
+    assert_close(
+        h.vertices[3],
+        vertex(&left, "v_template", 3),
+        "left template",
+    );
+    let cap: Vec<[u32; 3]> = WRIST_CAP_RIGHT.iter().map(|&[a, b, c]| [c, b, a]).collect();
+    assert_eq!(&h.closed_faces[1538..], &cap[..]);
+    assert_close(h.keypoints.unwrap()[12], h.vertices[445], "left middle tip");
+}
+
+#[test]
+fn fortran_ordered_arrays_are_read_in_c_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = random_model(3);
+    write_npz_with(
+        &dir.path().join("MANO_RIGHT.npz"),
+        &a,
+        &["v_template", "weights"],
+    );
+    let h = build(
+        &ctx(dir.path()),
+        serde_json::json!({"model": "mano", "flat_hand_mean": true}),
+    )
+    .unwrap();
+    for (i, p) in h.vertices.iter().enumerate() {
+        assert_close(*p, vertex(&a, "v_template", i), "vertex");
+    }
+}
+
+fn load_error(arrays: &Arrays) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("MANO_RIGHT.npz");
+    write_npz(&path, arrays);
+    ManoModel::read(&path, Side::Right).unwrap_err().to_string()
+}
+
+#[test]
+fn bad_arrays_are_named() {
+    let good = random_model(5);
+    let mut a = good.clone();
+    a.insert("weights", (vec![V as u64, 15], vec![0.0; V * 15]));
+    let err = load_error(&a);
+    assert!(
+        err.contains("MANO_RIGHT.npz") && err.contains("array `weights` has shape [778, 15]"),
+        "{err}"
+    );
+    let mut a = good.clone();
+    a.remove("f");
+    assert!(load_error(&a).contains("array `f` is missing"));
+    let mut a = good.clone();
+    a.get_mut("f").unwrap().1[7] = 900.0;
+    assert!(load_error(&a).contains("array `f` has a face"));
+    let mut a = good.clone();
+    a.get_mut("kintree_table").unwrap().1[5] = 2.0;
+    assert!(load_error(&a).contains("array `kintree_table` has parents"));
+    let mut a = good;
+    a.get_mut("posedirs").unwrap().1[11] = f64::NAN;
+    assert!(load_error(&a).contains("array `posedirs` has a NaN"));
+}
+
+#[test]
+fn missing_files_say_what_to_do() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = serde_json::json!({"model": "mano"});
+    let err = build(&HandContext::new(dir.path().into(), None), spec.clone()).unwrap_err();
+    assert!(
+        err.contains("--mano-dir") && err.contains("GRASPBENCH_MANO_DIR"),
+        "{err}"
+    );
+    let err = build(&ctx(&dir.path().join("nowhere")), spec.clone()).unwrap_err();
+    assert!(err.contains("MANO folder not found"), "{err}");
+    let err = build(&ctx(dir.path()), spec.clone()).unwrap_err();
+    assert!(
+        err.contains("MANO_RIGHT.npz") && err.contains("not found"),
+        "{err}"
+    );
+    std::fs::write(dir.path().join("MANO_RIGHT.pkl"), b"not read").unwrap();
+    let err = build(&ctx(dir.path()), spec).unwrap_err();
+    assert!(
+        err.contains("reads the .npz conversion") && err.contains("np.savez"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_mano_grasp_is_scored_end_to_end() {
+    let (dir, _, _) = mano_dir();
+    let objects = ObjectSet::open("builtin:primitives").unwrap();
+    let warn = |_: String| {};
+    let ev = Evaluator::new(
+        &objects,
+        by_name("grasptta").unwrap(),
+        EvalOptions {
+            simulate: false,
+            ..EvalOptions::default()
+        },
+        sim::DecompositionCache::disabled(),
+        &warn,
+    );
+    let line = r#"{"schema":"graspbench.grasp/v1","id":"g1","object":"primitives/sphere","hand":{"model":"mano","side":"right","global_orient":[0.1,0.2,0.3],"hand_pose":[0.05,0,0,0,0.1,0,0,0,0.2,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0],"betas":[0.1,0.2],"transl":[0.0,0.0,0.02]}}"#;
+    let rec = parse_line(line).unwrap();
+    let ctx = ctx(dir.path());
+    let f = ev.evaluate(&rec, &ctx).unwrap();
+    assert!(f.max_depth_cm.is_finite() && f.volume_cm3 >= 0.0);
+    // The model is read once per context: a second grasp reuses it.
+    assert!(ev.evaluate(&rec, &ctx).is_ok());
+}
