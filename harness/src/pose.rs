@@ -57,7 +57,12 @@ impl Pose {
     pub fn rotation_from_axis_angle(aa: Vec3) -> [[f64; 3]; 3] {
         let theta = norm(aa);
         if theta < 1e-12 {
-            return Pose::IDENTITY.rotation;
+            // First order, I + [aa]x: exact to O(theta^2).
+            return [
+                [1.0, -aa[2], aa[1]],
+                [aa[2], 1.0, -aa[0]],
+                [-aa[1], aa[0], 1.0],
+            ];
         }
         let k = scale(aa, 1.0 / theta);
         let (s, c) = theta.sin_cos();

@@ -4,6 +4,7 @@
 //! rest pose removed, then `transl` added. Pure functions over plain arrays, in f64.
 
 use crate::mesh::Vec3;
+use crate::pose::Pose;
 
 /// Joints of the MANO layout (wrist, then three per finger).
 pub const N_JOINTS: usize = 16;
@@ -97,39 +98,6 @@ pub fn full_pose(
         }
     }
     Ok(pose)
-}
-
-/// Rotation matrix of an axis-angle vector (Rodrigues' formula).
-pub fn rodrigues(aa: [f64; 3]) -> Mat3 {
-    let theta = (aa[0] * aa[0] + aa[1] * aa[1] + aa[2] * aa[2]).sqrt();
-    if theta < 1e-12 {
-        // First order: I + [aa]x, exact to O(theta^2).
-        return [
-            [1.0, -aa[2], aa[1]],
-            [aa[2], 1.0, -aa[0]],
-            [-aa[1], aa[0], 1.0],
-        ];
-    }
-    let k = [aa[0] / theta, aa[1] / theta, aa[2] / theta];
-    let (s, c) = theta.sin_cos();
-    let v = 1.0 - c;
-    [
-        [
-            c + k[0] * k[0] * v,
-            k[0] * k[1] * v - k[2] * s,
-            k[0] * k[2] * v + k[1] * s,
-        ],
-        [
-            k[1] * k[0] * v + k[2] * s,
-            c + k[1] * k[1] * v,
-            k[1] * k[2] * v - k[0] * s,
-        ],
-        [
-            k[2] * k[0] * v - k[1] * s,
-            k[2] * k[1] * v + k[0] * s,
-            c + k[2] * k[2] * v,
-        ],
-    ]
 }
 
 /// Template plus shape blend shapes: v + shapedirs . betas (betas may be shorter than K).
@@ -250,7 +218,7 @@ pub fn skin(vertices: &[Vec3], weights: &[f64], global: &[Rigid], joints: &[Vec3
 pub fn pose_rig(rig: &Rig, pose: &[f64; N_POSE], betas: &[f64], transl: Vec3) -> Posed {
     let rotations: Vec<Mat3> = pose
         .chunks_exact(3)
-        .map(|a| rodrigues([a[0], a[1], a[2]]))
+        .map(|a| Pose::rotation_from_axis_angle([a[0], a[1], a[2]]))
         .collect();
     let mut rest = shape(rig, betas);
     let joints = regress_joints(&rig.j_regressor, &rest);
