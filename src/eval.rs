@@ -36,7 +36,7 @@ pub struct EvalArgs {
     /// Use this hand model for every record (mesh, mano, open).
     #[arg(long)]
     hand_model: Option<String>,
-    /// Folder with MANO_RIGHT.npz / MANO_LEFT.npz (default: $GRASPBENCH_MANO_DIR).
+    /// Folder with MANO_RIGHT/MANO_LEFT .pkl (or .npz) (default: $GRASPBENCH_MANO_DIR).
     #[arg(long)]
     mano_dir: Option<PathBuf>,
     /// Exit non-zero when any grasp could not be scored.

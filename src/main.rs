@@ -3,6 +3,7 @@
 
 mod demo;
 mod eval;
+mod hand;
 mod progress;
 
 use clap::{Parser, Subcommand};
@@ -24,6 +25,8 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Score built-in demo grasps on the built-in objects under `strict` and `grasptta`.
     Demo(demo::DemoArgs),
+    /// Hand tools: `hand export` writes a posed hand as OBJ, to look at it.
+    Hand(hand::HandArgs),
 }
 
 fn main() {
@@ -31,6 +34,7 @@ fn main() {
     let result = match cli.command {
         Command::Eval(a) => eval::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Hand(a) => hand::run(a),
     };
     match result {
         Ok(code) => std::process::exit(code),

@@ -102,7 +102,7 @@ pub struct EvalOptions {
     pub simulate: bool,
     /// Replaces every record's `hand.model`.
     pub hand_model: Option<String>,
-    /// The folder with the user's MANO files (MANO_RIGHT.npz / MANO_LEFT.npz).
+    /// The folder with the user's MANO files (MANO_RIGHT/MANO_LEFT .pkl (or .npz)).
     pub mano_dir: Option<std::path::PathBuf>,
     /// VHACD settings; the protocol sets `max_hull_vertices` (see [`EvalOptions::decomposition_for`]).
     pub decomposition: sim::DecompositionParams,

@@ -1,6 +1,7 @@
-//! `hand.model = "mano"`: the user's MANO model, read from the `.npz` conversion that
-//! smplx/manopth users make (`MANO_RIGHT.npz`, `MANO_LEFT.npz` in the MANO folder).
-//! Poses are 45 axis-angle articulation values (PCA coefficients are not accepted, so
+//! `hand.model = "mano"`: the user's MANO model, read from the original pickle
+//! (`MANO_RIGHT.pkl`, `MANO_LEFT.pkl` in the MANO folder) or from the `.npz` conversion
+//! that smplx/manopth users make, which is preferred when both are there. Poses are 45
+//! axis-angle articulation values (PCA coefficients are not accepted, so
 //! `hands_components` is not read).
 
 use std::io::Read;
@@ -14,6 +15,8 @@ use super::{HandContext, HandMesh, HandModel};
 use crate::error::{Error, Result};
 use crate::grasp::HandSpec;
 use crate::mesh::Vec3;
+
+mod pickle;
 
 /// Vertices of the MANO topology; the index facts below need it.
 pub const N_VERTICES: usize = 778;
@@ -102,11 +105,9 @@ pub struct ManoModel {
     pub hands_mean: [f64; N_POSE - 3],
 }
 
-/// How to make the `.npz` this build reads, for the error messages.
-const CONVERT: &str = "python -c \"import pickle, numpy as np; d = pickle.load(open('MANO_RIGHT.pkl', 'rb'), encoding='latin1'); np.savez('MANO_RIGHT.npz', **{k: np.array(d[k].todense() if hasattr(d[k], 'todense') else d[k]) for k in ['v_template', 'shapedirs', 'posedirs', 'J_regressor', 'weights', 'kintree_table', 'f', 'hands_components', 'hands_mean']})\" (needs chumpy and scipy; the same for MANO_LEFT)";
-
 impl ManoModel {
-    /// Loads `MANO_RIGHT.npz` or `MANO_LEFT.npz` from the MANO folder.
+    /// Loads `MANO_RIGHT` or `MANO_LEFT` from the MANO folder: the `.npz` if there is
+    /// one, else the `.pkl`.
     pub fn load(dir: &Path, side: Side) -> Result<ManoModel> {
         if !dir.is_dir() {
             return Err(Error::file(
@@ -115,40 +116,49 @@ impl ManoModel {
             ));
         }
         let stem = side.file_stem();
-        let path = dir.join(format!("{stem}.npz"));
-        if !path.exists() {
-            let pkl = dir.join(format!("{stem}.pkl"));
-            return Err(if pkl.exists() {
-                Error::file(
-                    &pkl,
-                    format!("this build reads the .npz conversion of MANO, not the .pkl: make {stem}.npz next to it with {CONVERT}"),
-                )
-            } else {
-                Error::file(
-                    &path,
-                    format!(
-                        "not found: the MANO folder needs {stem}.npz (from {stem}.pkl: {CONVERT})"
-                    ),
-                )
-            });
+        let found = ["npz", "pkl"]
+            .map(|ext| dir.join(format!("{stem}.{ext}")))
+            .into_iter()
+            .find(|p| p.exists());
+        match found {
+            Some(path) => Self::read(&path, side),
+            None => Err(Error::file(
+                dir,
+                format!("not found: the MANO folder needs {stem}.pkl (as MANO ships it) or its {stem}.npz conversion"),
+            )),
         }
-        Self::read(&path, side)
     }
 
-    /// Reads and checks one `.npz` file.
+    /// Reads and checks one `.pkl` or `.npz` file.
     pub fn read(path: &Path, side: Side) -> Result<ManoModel> {
+        if path.extension().is_some_and(|e| e == "pkl") {
+            let mut arrays = pickle::read(path, &ARRAYS)?;
+            return Self::check(path, side, |name| Ok(arrays.remove(name)));
+        }
         let mut npz = NpzArchive::open(path)
             .map_err(|e| Error::file(path, format!("not a readable .npz: {e}")))?;
-        let mut get = |name: &str, required: bool| -> Result<Option<Array>> {
+        Self::check(path, side, |name| {
             let file = npz
                 .by_name(name)
                 .map_err(|e| Error::file(path, format!("array `{name}`: {e}")))?;
-            match file {
-                Some(f) => Array::read(f)
-                    .map(Some)
-                    .map_err(|e| Error::file(path, format!("array `{name}`: {e}"))),
+            file.map(|f| {
+                Array::read(f).map_err(|e| Error::file(path, format!("array `{name}`: {e}")))
+            })
+            .transpose()
+        })
+    }
+
+    /// Builds the model from the arrays `source` gives by name, whichever file they
+    /// came from, checking their shapes and values.
+    fn check(
+        path: &Path,
+        side: Side,
+        mut source: impl FnMut(&str) -> Result<Option<Array>>,
+    ) -> Result<ManoModel> {
+        let mut get = |name: &str, required: bool| -> Result<Option<Array>> {
+            match source(name)? {
                 None if required => Err(Error::file(path, format!("array `{name}` is missing"))),
-                None => Ok(None),
+                a => Ok(a),
             }
         };
         let bad = |name: &str, want: &str, a: &Array| {
@@ -330,6 +340,18 @@ impl HandModel for Mano {
     }
 }
 
+/// The arrays the model is built from.
+const ARRAYS: [&str; 8] = [
+    "v_template",
+    "shapedirs",
+    "posedirs",
+    "J_regressor",
+    "weights",
+    "kintree_table",
+    "f",
+    "hands_mean",
+];
+
 /// A numeric array in C order, as f64.
 struct Array {
     shape: Vec<u64>,
@@ -395,7 +417,7 @@ fn to_c_order(values: &[f64], shape: &[u64]) -> Vec<f64> {
 pub(super) fn load_for(dir: Option<&Path>, side: Side) -> Result<ManoModel> {
     let dir = dir.ok_or_else(|| {
         Error::input(format!(
-            "hand.model `mano` needs the MANO model: pass --mano-dir DIR or set GRASPBENCH_MANO_DIR to the folder with {}.npz",
+            "hand.model `mano` needs the MANO model: pass --mano-dir DIR or set GRASPBENCH_MANO_DIR to the folder with {}.pkl (or .npz)",
             side.file_stem()
         ))
     })?;

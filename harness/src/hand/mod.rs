@@ -4,6 +4,7 @@
 
 pub mod kinematics;
 pub mod mano;
+pub mod poses;
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
@@ -42,7 +43,7 @@ impl HandMesh {
 pub struct HandContext {
     /// The folder of the grasp file: `mesh` paths are relative to it.
     pub grasp_dir: PathBuf,
-    /// The folder with MANO_RIGHT.npz / MANO_LEFT.npz.
+    /// The folder with MANO_RIGHT/MANO_LEFT .pkl (or .npz).
     pub mano_dir: Option<PathBuf>,
     /// Right and left model, or why it could not be read; shared by clones.
     mano: Arc<[ModelSlot; 2]>,
