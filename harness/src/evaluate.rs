@@ -216,7 +216,11 @@ impl<'a> Evaluator<'a> {
 
 fn check_hand(hand: &HandMesh) -> crate::error::Result<()> {
     hand.open().validate("hand mesh")?;
-    hand.closed().validate("hand mesh (closed)")
+    // A mesh hand has one face set for both; check the closed one only when it differs.
+    if hand.closed_faces != hand.open_faces {
+        hand.closed().validate("hand mesh (closed)")?;
+    }
+    Ok(())
 }
 
 fn score(

@@ -106,12 +106,13 @@ pub fn run(
 ) -> Result<RunReport> {
     std::fs::create_dir_all(out_dir)
         .map_err(|e| Error::file(out_dir, format!("cannot create the output folder: {e}")))?;
+    let (grasps_sha256, total) = scan_grasp_file(grasps)?;
     let config = RunConfig {
         schema: "graspbench.run/v1".into(),
         version: crate::VERSION.into(),
         protocol: protocol.name.into(),
         objects: objects.source.clone(),
-        grasps_sha256: sha256_file(grasps)?,
+        grasps_sha256,
         simulate: options.simulate,
         gravity_axis: options.gravity_axis.name(),
         hand_model: options.hand_model.clone(),
@@ -152,7 +153,6 @@ pub fn run(
         .build()
         .map_err(|e| Error::input(format!("cannot start {} threads: {e}", run.threads)))?;
 
-    let total = count_records(grasps)?;
     progress.start(total as u64, kept.len() as u64);
     let mut reader = GraspReader::open(grasps)?;
     let mut seen: HashMap<String, usize> = HashMap::new();
@@ -411,24 +411,28 @@ fn rewrite_csv(path: &Path, results: &[GraspResult]) -> Result<()> {
     w.flush().map_err(|e| Error::file(path, e))
 }
 
-fn count_records(path: &Path) -> Result<usize> {
+/// One pass over the grasp file: its SHA-256 (for the resume check) and its number of
+/// non-blank lines (for the progress bar).
+fn scan_grasp_file(path: &Path) -> Result<(String, usize)> {
     let f = File::open(path)
         .map_err(|e| Error::file(path, format!("cannot open the grasp file: {e}")))?;
-    let mut n = 0;
-    for line in BufReader::new(f).lines() {
-        if !line.map_err(|e| Error::file(path, e))?.trim().is_empty() {
+    let mut reader = BufReader::new(f);
+    let (mut h, mut n, mut line) = (Sha256::new(), 0, Vec::new());
+    loop {
+        line.clear();
+        if reader
+            .read_until(b'\n', &mut line)
+            .map_err(|e| Error::file(path, e))?
+            == 0
+        {
+            break;
+        }
+        h.update(&line);
+        if !line.iter().all(u8::is_ascii_whitespace) {
             n += 1;
         }
     }
-    Ok(n)
-}
-
-fn sha256_file(path: &Path) -> Result<String> {
-    let mut f = File::open(path)
-        .map_err(|e| Error::file(path, format!("cannot open the grasp file: {e}")))?;
-    let mut h = Sha256::new();
-    std::io::copy(&mut f, &mut h).map_err(|e| Error::file(path, e))?;
-    Ok(hex(&h.finalize()))
+    Ok((hex(&h.finalize()), n))
 }
 
 /// Writes via a temporary file and a rename, so a reader never sees half a file.
