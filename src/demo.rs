@@ -12,7 +12,7 @@ use crate::progress::Bar;
 
 #[derive(Args)]
 pub struct DemoArgs {
-    /// Output folder (grasps, hand meshes, and one results folder per protocol).
+    /// Output folder (the grasps, and one results folder per protocol).
     #[arg(long, default_value = "graspbench-demo")]
     out: PathBuf,
     /// Worker threads (default: all cores).

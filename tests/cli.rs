@@ -306,30 +306,35 @@ fn demo_runs_on_built_in_defaults() {
         t.contains("Protocol `strict`") && t.contains("Protocol `grasptta`"),
         "{t}"
     );
-    let held = |p: &str, method: &str| -> f64 {
-        let s: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(dir.path().join(p).join("summary.json")).unwrap(),
-        )
-        .unwrap();
-        assert_eq!(s["n_failed"], 0);
-        assert_eq!(
-            s["methods"]["miss"]["figures"]["contact"]["mean"], 0.0,
-            "{p}"
-        );
-        s["methods"][method]["figures"]["sim_success"]["mean"]
+    let summary = |p: &str| -> serde_json::Value {
+        let text = std::fs::read_to_string(dir.path().join(p).join("summary.json")).unwrap();
+        let s: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(s["n_failed"], 0, "{p}");
+        s
+    };
+    let mean = |p: &str, method: &str, figure: &str| -> f64 {
+        summary(p)["methods"][method]["figures"][figure]["mean"]
             .as_f64()
             .unwrap()
     };
-    // Squeezing grasps hold under the legacy drop; misses and single touches drop.
-    for m in ["cage", "pinch"] {
-        assert_eq!(held("grasptta", m), 1.0, "{m}");
+    // The demo places the open hand by signed distance (winding number); both
+    // protocols' own depth tests find the 1.5 mm it aimed for.
+    for p in ["strict", "grasptta"] {
+        let d = mean(p, "wrap", "max_depth_cm");
+        assert!((d - 0.15).abs() < 0.01, "{p}: wrap is {d} cm deep");
+        assert!(mean(p, "deep", "max_depth_cm") > 4.0 * d, "{p}");
+        assert_eq!(mean(p, "touch", "contact"), 1.0, "{p}");
+        for m in ["touch", "miss"] {
+            assert_eq!(mean(p, m, "sim_success"), 0.0, "{p} {m}");
+        }
+        for m in ["wrap", "deep"] {
+            assert!(mean("strict", m, "sim_success") <= mean("grasptta", m, "sim_success"));
+        }
     }
-    for m in ["miss", "touch"] {
-        assert_eq!((held("grasptta", m), held("strict", m)), (0.0, 0.0), "{m}");
-    }
-    // strict also pulls along the pinch's own axis: it never holds more.
-    for m in ["cage", "pinch", "deep"] {
-        assert!(held("strict", m) <= held("grasptta", m), "{m}");
-    }
-    assert!(held("strict", "cage") > held("strict", "pinch"));
+    // Without the legacy ray test's misses, a hand 2 cm away touches nothing.
+    assert_eq!(mean("strict", "miss", "contact"), 0.0);
+    assert_eq!(mean("strict", "miss", "max_depth_cm"), 0.0);
+    assert!(mean("grasptta", "wrap", "sim_success") > 0.0);
+    let grasps = std::fs::read_to_string(dir.path().join("grasps.jsonl")).unwrap();
+    assert!(grasps.lines().all(|l| l.contains(r#""model":"open""#)));
 }

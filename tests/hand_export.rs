@@ -1,5 +1,6 @@
 //! `graspbench hand export` as a user runs it, on a MANO-structured model made here
-//! with small random contents: face counts, the named poses, a record's hand, errors.
+//! with small random contents (face counts, the named poses, a record's hand, errors), and
+//! the built-in open hand, which needs no files.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -124,17 +125,16 @@ fn assert_close(a: &[[f64; 3]], b: &[[f64; 3]]) {
 #[test]
 fn named_poses_export_the_mano_topology() {
     let dir = mano_dir(false);
-    let (flat, n_closed) = exported(&["--pose", "flat"], dir.path());
+    let (flat, n_closed) = exported(&["--model", "mano", "--pose", "flat"], dir.path());
     assert_eq!((flat.len(), n_closed), (778, 1538 + 14));
-    let (fist, n_open) = exported(&["--pose", "fist", "--open"], dir.path());
+    let (fist, n_open) = exported(&["--model", "mano", "--pose", "fist", "--open"], dir.path());
     assert_eq!((fist.len(), n_open), (778, 1538));
     assert!(flat != fist);
     let (mean, _) = exported(&["--model", "mano", "--pose", "mean"], dir.path());
     assert!(mean == flat, "a zero hands_mean: `mean` is `flat`");
     let dir = mano_dir(true);
-    assert!(
-        exported(&["--pose", "mean"], dir.path()).0 != exported(&["--pose", "flat"], dir.path()).0
-    );
+    let mano = |pose: &str| exported(&["--model", "mano", "--pose", pose], dir.path()).0;
+    assert!(mano("mean") != mano("flat"));
 }
 
 #[test]
@@ -173,16 +173,43 @@ fn a_records_hand_is_exported_as_the_library_builds_it() {
 }
 
 #[test]
-fn missing_mano_folder_and_the_open_model_are_clear_errors() {
+fn a_missing_mano_folder_is_a_clear_error_and_the_open_hand_needs_none() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("hand.obj");
-    let o = export(&["--pose", "flat"], None, &out);
+    let o = export(&["--model", "mano", "--pose", "flat"], None, &out);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--mano-dir"), "{err}");
-    let o = export(&["--model", "open", "--pose", "flat"], None, &out);
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("not in this build yet"), "{err}");
     assert!(!out.exists());
+    let o = export(&["--pose", "fist"], None, &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (vertices, faces) = read_obj(&out);
+    let hand = harness::hand::open::hand(harness::hand::mano::Side::Right);
+    assert_eq!(vertices.len(), hand.rig.v_template.len());
+    assert_eq!(faces, hand.closed_faces.len());
+}
+
+#[test]
+fn hand_render_draws_one_column_per_pose_and_two_views() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("hands.png");
+    let o = Command::new(env!("CARGO_BIN_EXE_graspbench"))
+        .args([
+            "hand",
+            "render",
+            "--poses",
+            "flat,fist",
+            "--size",
+            "50",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let png = std::fs::read(&out).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    // IHDR: width and height, big-endian, at bytes 16..24; 8 px between pictures.
+    let size = |at: usize| u32::from_be_bytes(png[at..at + 4].try_into().unwrap());
+    assert_eq!((size(16), size(20)), (2 * 50 + 8, 2 * 50 + 8));
 }

@@ -1,73 +1,61 @@
-//! The demo's grasps: mesh hands made of capsule "fingers" placed around each object,
-//! so that `graspbench demo` needs no files and no hand model. Five kinds, each a
-//! method in the tables: `cage` (four fingers squeezing 1.5 mm into the object from
-//! +-x and +-y), `pinch` (two of them, +-x), `deep` (two fingers 8 mm in), `touch` (one
-//! finger 1 mm from one side: contact, no hold), `miss` (two fingers 2 cm away). A
-//! pinch holds against the legacy test's one gravity direction but not against
-//! gravity along its own axis, which `strict` also tries.
+//! The demo's grasps: the built-in open hand placed against each object, so that
+//! `graspbench demo` needs no files and no MANO licence. The hand comes from -y, palm
+//! facing +y (the legacy test's gravity pulls the object away from the palm), its palm
+//! centre over the object's centre. Four kinds, each a method in the tables:
+//! - `wrap`: the flat hand lowered until its palm is 1.5 mm in, then each finger closed
+//!   until it is 1.5 mm in (or fully closed);
+//! - `deep`: the same at 8 mm;
+//! - `touch`: the flat hand, its palm 1 mm short of the surface;
+//! - `miss`: the flat hand, its palm 2 cm short.
+//!
+//! Depths are signed distances to the object's surface (sign by the winding number),
+//! found by bisection, so the scores' penetration depth checks the placement.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
-use crate::io::write_obj;
+use crate::geometry::distance::SurfaceMesh;
+use crate::geometry::winding::WindingMesh;
+use crate::grasp::HandSpec;
+use crate::hand::kinematics::{RestJoints, N_JOINTS, N_POSE};
+use crate::hand::mano::Side;
+use crate::hand::skinned::{SkinnedHand, ZONE_NAMES};
+use crate::hand::{open, poses};
 use crate::mesh::{Mesh, Vec3};
 use crate::objects::ObjectSet;
-use crate::primitives::capsule;
 
-const FINGER_RADIUS: f64 = 0.009;
-const FINGER_LENGTH: f64 = 0.04;
-
-/// A finger's approach: along this axis (0 = x, 1 = y), from the negative or positive side.
-type Approach = (usize, bool);
-const PAIR_X: &[Approach] = &[(0, false), (0, true)];
-
-/// (method, penetration of each finger in m (negative = gap), fingers)
-const KINDS: &[(&str, f64, &[Approach])] = &[
-    (
-        "cage",
-        0.0015,
-        &[(0, false), (0, true), (1, false), (1, true)],
-    ),
-    ("pinch", 0.0015, PAIR_X),
-    ("deep", 0.008, PAIR_X),
-    ("touch", -0.001, &[(0, true)]),
-    ("miss", -0.02, PAIR_X),
+/// (method, whether the fingers close, depth of palm and closed fingers (m, negative =
+/// gap))
+const KINDS: &[(&str, bool, f64)] = &[
+    ("wrap", true, 0.0015),
+    ("deep", true, 0.008),
+    ("touch", false, -0.001),
+    ("miss", false, -0.02),
 ];
 
-/// Writes `dir/hands/*.obj` and `dir/grasps.jsonl` for every object of the set.
-/// Fingers approach along lines through the centre of the object's bounding box, their
-/// axes along z.
+/// Full closure of a finger, degrees per joint (base to tip).
+const CLOSED_DEGREES: [f64; 3] = [75.0, 90.0, 60.0];
+
+/// Palm facing +y: a half turn about x.
+const GLOBAL_ORIENT: [f64; 3] = [std::f64::consts::PI, 0.0, 0.0];
+
+/// Writes `dir/grasps.jsonl` (open-hand records) for every object of the set.
 pub fn write_demo_grasps(objects: &ObjectSet, dir: &Path) -> Result<PathBuf> {
-    let hands = dir.join("hands");
-    std::fs::create_dir_all(&hands).map_err(|e| Error::file(&hands, e))?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
     let path = dir.join("grasps.jsonl");
     let mut out = String::new();
     for spec in &objects.objects {
         let mesh = spec.load()?;
-        let b = mesh.aabb();
-        let centre: Vec3 = [0, 1, 2].map(|k| 0.5 * (b.min[k] + b.max[k]));
-        let extent = [
-            surface_extent(&mesh, centre, 0),
-            surface_extent(&mesh, centre, 1),
-        ];
-        for &(method, depth, fingers) in KINDS {
-            let mut hand = Mesh::default();
-            let reach = FINGER_RADIUS - depth;
-            for &(axis, positive) in fingers {
-                let mut at = centre;
-                let (lo, hi) = extent[axis];
-                at[axis] = if positive { hi + reach } else { lo - reach };
-                append(&mut hand, &finger(at));
-            }
-            let stem = format!("{}_{method}", spec.id.replace('/', "_"));
-            write_obj(&hand, &hands.join(format!("{stem}.obj")))?;
+        let field = Field::new(&mesh, &spec.id)?;
+        for &(method, closing, depth) in KINDS {
+            let hand = place(&field, &mesh, closing, depth);
             let rec = serde_json::json!({
                 "schema": crate::grasp::GRASP_SCHEMA,
                 "id": format!("{}/{method}", spec.id),
                 "object": spec.id,
                 "method": method,
-                "hand": {"model": "mesh", "path": format!("hands/{stem}.obj")},
+                "hand": hand,
             });
             out.push_str(&rec.to_string());
             out.push('\n');
@@ -79,43 +67,152 @@ pub fn write_demo_grasps(objects: &ObjectSet, dir: &Path) -> Result<PathBuf> {
     Ok(path)
 }
 
-fn finger(at: Vec3) -> Mesh {
-    capsule(FINGER_RADIUS, FINGER_LENGTH, 24, 6)
-        .map_vertices(|p| [p[0] + at[0], p[1] + at[1], p[2] + at[2]])
+/// Signed distance to an object: negative inside.
+struct Field {
+    surface: SurfaceMesh,
+    winding: WindingMesh,
 }
 
-fn append(into: &mut Mesh, part: &Mesh) {
-    let base = into.vertices.len() as u32;
-    into.vertices.extend_from_slice(&part.vertices);
-    into.faces
-        .extend(part.faces.iter().map(|f| f.map(|i| i + base)));
+impl Field {
+    fn new(mesh: &Mesh, id: &str) -> Result<Field> {
+        Ok(Field {
+            surface: SurfaceMesh::new(mesh, id)?,
+            winding: WindingMesh::new(mesh),
+        })
+    }
+
+    fn at(&self, p: Vec3) -> f64 {
+        let d = self.surface.distance(p);
+        if self.winding.contains(p) {
+            -d
+        } else {
+            d
+        }
+    }
+
+    /// The smallest signed distance over some vertices.
+    fn min_over(&self, points: &[Vec3], which: &[usize]) -> f64 {
+        which
+            .iter()
+            .map(|&i| self.at(points[i]))
+            .fold(f64::INFINITY, f64::min)
+    }
 }
 
-/// Where the line through `c` along `axis` (x or y) enters and leaves the object: the
-/// smallest and largest coordinate at which it crosses a triangle (falls back to the
-/// bounding box).
-fn surface_extent(mesh: &Mesh, c: Vec3, axis: usize) -> (f64, f64) {
-    // The two other coordinates, in an order that keeps the determinant's sign meaningful.
-    let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for f in 0..mesh.faces.len() {
-        let [a, b, d] = mesh.triangle(f);
-        // Barycentric coordinates of (c.u, c.v) in the triangle's projection.
-        let det = (b[u] - a[u]) * (d[v] - a[v]) - (d[u] - a[u]) * (b[v] - a[v]);
-        if det.abs() < 1e-15 {
-            continue;
+/// The open hand's record for one kind of grasp on one object.
+fn place(field: &Field, mesh: &Mesh, closing: bool, depth: f64) -> HandSpec {
+    let hand = open::hand(Side::Right);
+    let mut spec = HandSpec {
+        model: "open".into(),
+        side: Some("right".into()),
+        global_orient: Some(GLOBAL_ORIENT.to_vec()),
+        hand_pose: Some(vec![0.0; N_POSE - 3]),
+        flat_hand_mean: Some(true),
+        transl: Some(vec![0.0; 3]),
+        ..HandSpec::default()
+    };
+    let posed = hand.build(&spec).expect("a valid open-hand pose").vertices;
+    let palm_zone: Vec<usize> = zone_vertices(hand, "palm");
+    let palm: Vec<usize> = dominated_by(hand, &[0]);
+    let centre = mean(&palm_zone.iter().map(|&i| posed[i]).collect::<Vec<_>>());
+    let b = mesh.aabb();
+    let target: Vec3 = [0, 1, 2].map(|k| 0.5 * (b.min[k] + b.max[k]));
+    // Lower the hand along +y until the palm is `depth` in.
+    let (dx, dz) = (target[0] - centre[0], target[2] - centre[2]);
+    let lowered = |y: f64| -> f64 {
+        let p: Vec<Vec3> = posed
+            .iter()
+            .map(|v| [v[0] + dx, v[1] + y, v[2] + dz])
+            .collect();
+        field.min_over(&p, &palm)
+    };
+    let far = target[1] - centre[1] - 0.5;
+    let y = bisect(far, target[1] - centre[1], |y| lowered(y) > -depth);
+    spec.transl = Some(vec![dx, y, dz]);
+    if closing {
+        close_fingers(field, hand, &mut spec, depth);
+    }
+    spec
+}
+
+/// Closes each finger (its three joints together, about their flexion axes) as far as
+/// it goes before it is `depth` in.
+fn close_fingers(field: &Field, hand: &SkinnedHand, spec: &mut HandSpec, depth: f64) {
+    let RestJoints::Fixed(joints) = &hand.rig.joints else {
+        unreachable!("the open hand's joints are fixed")
+    };
+    let axes = poses::flexion_axes(joints, &hand.rig.parents);
+    // MANO's joint order: index, middle, pinky, ring, thumb; three joints each.
+    for finger in 0..5 {
+        let chain = [1, 2, 3].map(|k| 3 * finger + k);
+        let vertices = dominated_by(hand, &chain);
+        let with = |s: f64, spec: &HandSpec| -> HandSpec {
+            let mut spec = spec.clone();
+            let pose = spec.hand_pose.as_mut().unwrap();
+            for (k, &j) in chain.iter().enumerate() {
+                let angle = s * CLOSED_DEGREES[k].to_radians();
+                for c in 0..3 {
+                    pose[3 * (j - 1) + c] = angle * axes[j - 1][c];
+                }
+            }
+            spec
+        };
+        let ok = |s: f64| {
+            let posed = hand.build(&with(s, spec)).expect("a valid open-hand pose");
+            field.min_over(&posed.vertices, &vertices) > -depth
+        };
+        // Step until the finger is too deep, then bisect the last step.
+        let mut s = 0.0;
+        while s < 1.0 && ok(s + 0.1) {
+            s += 0.1;
         }
-        let s = ((c[u] - a[u]) * (d[v] - a[v]) - (d[u] - a[u]) * (c[v] - a[v])) / det;
-        let t = ((b[u] - a[u]) * (c[v] - a[v]) - (c[u] - a[u]) * (b[v] - a[v])) / det;
-        if s >= 0.0 && t >= 0.0 && s + t <= 1.0 {
-            let x = a[axis] + s * (b[axis] - a[axis]) + t * (d[axis] - a[axis]);
-            lo = lo.min(x);
-            hi = hi.max(x);
+        let s = if s >= 1.0 {
+            1.0
+        } else {
+            bisect(s, s + 0.1, ok)
+        };
+        *spec = with(s, spec);
+    }
+}
+
+/// The largest x in [lo, hi] with `ok(x)`, for `ok` true at `lo` and false at `hi`
+/// (40 halvings).
+fn bisect(mut lo: f64, mut hi: f64, ok: impl Fn(f64) -> bool) -> f64 {
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if ok(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
         }
     }
-    if lo > hi {
-        let b = mesh.aabb();
-        return (b.min[axis], b.max[axis]);
-    }
-    (lo, hi)
+    lo
+}
+
+fn zone_vertices(hand: &SkinnedHand, zone: &str) -> Vec<usize> {
+    let z = ZONE_NAMES.iter().position(|n| *n == zone).unwrap() as u8;
+    (0..hand.contact_zones.len())
+        .filter(|&i| hand.contact_zones[i] == z)
+        .collect()
+}
+
+/// Vertices whose largest skinning weight is on one of `joints`.
+fn dominated_by(hand: &SkinnedHand, joints: &[usize]) -> Vec<usize> {
+    hand.rig
+        .weights
+        .chunks_exact(N_JOINTS)
+        .enumerate()
+        .filter(|(_, w)| {
+            let top = (0..N_JOINTS)
+                .max_by(|&a, &b| w[a].total_cmp(&w[b]))
+                .unwrap();
+            joints.contains(&top)
+        })
+        .map(|(i, _)| i)
+        .collect()
+}
+
+fn mean(points: &[Vec3]) -> Vec3 {
+    let n = points.len() as f64;
+    [0, 1, 2].map(|k| points.iter().map(|p| p[k]).sum::<f64>() / n)
 }

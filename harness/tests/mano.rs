@@ -6,7 +6,7 @@ use std::path::Path;
 
 use harness::evaluate::{EvalOptions, Evaluator};
 use harness::grasp::{parse_line, HandSpec};
-use harness::hand::mano::{ManoModel, Side, WRIST_CAP_RIGHT};
+use harness::hand::mano::{self, Side, WRIST_CAP_RIGHT};
 use harness::hand::{hand_model, HandContext, HandMesh};
 use harness::objects::ObjectSet;
 use harness::protocol::by_name;
@@ -275,7 +275,7 @@ fn load_error(arrays: &Arrays) -> String {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("MANO_RIGHT.npz");
     write_npz(&path, arrays);
-    ManoModel::read(&path, Side::Right).unwrap_err().to_string()
+    mano::read(&path, Side::Right).unwrap_err().to_string()
 }
 
 #[test]

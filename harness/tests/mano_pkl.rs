@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use harness::grasp::HandSpec;
-use harness::hand::mano::{ManoModel, Side};
+use harness::hand::mano::{self, Side};
 use harness::hand::{hand_model, HandContext, HandMesh};
 
 #[path = "common/mano_fixture.rs"]
@@ -337,7 +337,7 @@ fn pkl_error(bytes: &[u8]) -> String {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("MANO_RIGHT.pkl");
     std::fs::write(&path, bytes).unwrap();
-    let err = ManoModel::read(&path, Side::Right).unwrap_err().to_string();
+    let err = mano::read(&path, Side::Right).unwrap_err().to_string();
     assert!(err.contains("MANO_RIGHT.pkl"), "{err}");
     err
 }

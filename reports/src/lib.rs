@@ -1,5 +1,9 @@
-//! Turning summaries into tables. Reads result files only, never recomputes a metric.
-//! (The table exporters of the reports work grow here behind one `Exporter` trait.)
+//! Turning results into tables and pictures. Reads result files only, never recomputes
+//! a metric. (The table exporters of the reports work grow here behind one `Exporter`
+//! trait.)
+
+pub mod hand_view;
+pub mod raster;
 
 use harness::pipeline::RunSummary;
 

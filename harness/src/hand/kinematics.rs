@@ -45,12 +45,21 @@ pub struct Rig {
     pub n_betas: usize,
     /// (V, 3, 135) row-major, or empty for a model without pose correctives.
     pub posedirs: Vec<f64>,
-    /// (16, V) row-major, dense.
-    pub j_regressor: Vec<f64>,
+    /// Where the rest joints come from.
+    pub joints: RestJoints,
     /// (V, 16) row-major.
     pub weights: Vec<f64>,
     /// Parent of each joint; the root's is `None`. Parents come before children.
     pub parents: [Option<usize>; N_JOINTS],
+}
+
+/// A rig's rest joints: regressed from the shaped vertices (MANO, whose joints move
+/// with the shape), or fixed (a hand without shape blend shapes).
+#[derive(Clone, Debug)]
+pub enum RestJoints {
+    /// (16, V) row-major, dense.
+    Regressed(Vec<f64>),
+    Fixed(Box<[Vec3; N_JOINTS]>),
 }
 
 /// A posed hand: vertices and the 16 joint positions, both with `transl` added.
@@ -221,7 +230,10 @@ pub fn pose_rig(rig: &Rig, pose: &[f64; N_POSE], betas: &[f64], transl: Vec3) ->
         .map(|a| Pose::rotation_from_axis_angle([a[0], a[1], a[2]]))
         .collect();
     let mut rest = shape(rig, betas);
-    let joints = regress_joints(&rig.j_regressor, &rest);
+    let joints = match &rig.joints {
+        RestJoints::Regressed(r) => regress_joints(r, &rest),
+        RestJoints::Fixed(j) => j.to_vec(),
+    };
     add_pose_blend(&mut rest, &rig.posedirs, &pose_features(&rotations));
     let global = forward(&rig.parents, &rotations, &joints);
     let add = |p: Vec3| [p[0] + transl[0], p[1] + transl[1], p[2] + transl[2]];

@@ -10,11 +10,13 @@ use std::path::Path;
 use npyz::npz::NpzArchive;
 use npyz::{NpyFile, Order};
 
-use super::kinematics::{full_pose, pose_rig, Rig, N_JOINTS, N_POSE, N_POSE_FEATURES};
+use std::sync::Arc;
+
+use super::kinematics::{RestJoints, Rig, N_JOINTS, N_POSE, N_POSE_FEATURES};
+use super::skinned::{SkinnedHand, NO_ZONE};
 use super::{HandContext, HandMesh, HandModel};
 use crate::error::{Error, Result};
 use crate::grasp::HandSpec;
-use crate::mesh::Vec3;
 
 mod pickle;
 
@@ -22,7 +24,7 @@ mod pickle;
 pub const N_VERTICES: usize = 778;
 
 /// MANO's parents (shared/reference/mano_indices.json `parents_16`).
-const PARENTS: [Option<usize>; N_JOINTS] = [
+pub(super) const PARENTS: [Option<usize>; N_JOINTS] = [
     None,
     Some(0),
     Some(1),
@@ -64,11 +66,39 @@ pub const WRIST_CAP_RIGHT: [[u32; 3]; 14] = [
 pub const TIPS_RIGHT: [usize; 5] = [745, 317, 444, 556, 673];
 pub const TIPS_LEFT: [usize; 5] = [745, 317, 445, 556, 673];
 
-/// The 16 joints then the 5 tips, reordered to wrist, thumb1-4, index1-4, middle1-4,
-/// ring1-4, pinky1-4 (`keypoints_21_from_16_plus_tips`).
-pub const KEYPOINTS_21: [usize; 21] = [
-    0, 13, 14, 15, 16, 1, 2, 3, 17, 4, 5, 6, 18, 10, 11, 12, 19, 7, 8, 9, 20,
+/// ObMan's six contact zones (`contact_zones`): palm, index, middle, ring, pinky, thumb.
+const ZONES: [&[u16]; 6] = [
+    &[
+        73, 96, 97, 98, 99, 243, 244, 595, 596, 604, 607, 769, 770, 771, 772, 774, 775, 776, 777,
+    ],
+    &[
+        317, 318, 319, 320, 323, 324, 325, 326, 327, 328, 329, 330, 332, 333, 337, 338, 339, 342,
+        343, 347, 348, 349, 350, 351, 352, 353, 354, 355,
+    ],
+    &[
+        429, 433, 434, 435, 436, 437, 438, 439, 440, 442, 443, 444, 455, 461, 462, 463, 465, 466,
+        467,
+    ],
+    &[547, 548, 550, 553, 566, 573, 578],
+    &[
+        657, 661, 662, 664, 665, 666, 667, 670, 671, 672, 677, 678, 682, 683, 684, 686, 687, 688,
+        689, 690, 691, 692, 693, 694, 695,
+    ],
+    &[
+        737, 739, 740, 741, 743, 753, 754, 755, 756, 760, 761, 762, 763, 764, 766, 767, 768,
+    ],
 ];
+
+/// Each MANO vertex's zone, or [`NO_ZONE`].
+fn zone_labels() -> Arc<[u8]> {
+    let mut labels = vec![NO_ZONE; N_VERTICES];
+    for (zone, vertices) in ZONES.iter().enumerate() {
+        for &v in *vertices {
+            labels[v as usize] = zone as u8;
+        }
+    }
+    labels.into()
+}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Side {
@@ -95,236 +125,185 @@ impl Side {
     }
 }
 
-/// One hand of the user's MANO model.
-#[derive(Clone, Debug)]
-pub struct ManoModel {
-    pub side: Side,
-    pub rig: Rig,
-    pub faces: Vec<[u32; 3]>,
-    /// Added to the articulation pose unless `flat_hand_mean`.
-    pub hands_mean: [f64; N_POSE - 3],
-}
-
-impl ManoModel {
-    /// Loads `MANO_RIGHT` or `MANO_LEFT` from the MANO folder: the `.npz` if there is
-    /// one, else the `.pkl`.
-    pub fn load(dir: &Path, side: Side) -> Result<ManoModel> {
-        if !dir.is_dir() {
-            return Err(Error::file(
-                dir,
-                "MANO folder not found (--mano-dir / GRASPBENCH_MANO_DIR)",
-            ));
-        }
-        let stem = side.file_stem();
-        let found = ["npz", "pkl"]
-            .map(|ext| dir.join(format!("{stem}.{ext}")))
-            .into_iter()
-            .find(|p| p.exists());
-        match found {
-            Some(path) => Self::read(&path, side),
+/// Loads `MANO_RIGHT` or `MANO_LEFT` from the MANO folder: the `.npz` if there is one,
+/// else the `.pkl`.
+pub fn load(dir: &Path, side: Side) -> Result<SkinnedHand> {
+    if !dir.is_dir() {
+        return Err(Error::file(
+            dir,
+            "MANO folder not found (--mano-dir / GRASPBENCH_MANO_DIR)",
+        ));
+    }
+    let stem = side.file_stem();
+    let found = ["npz", "pkl"]
+        .map(|ext| dir.join(format!("{stem}.{ext}")))
+        .into_iter()
+        .find(|p| p.exists());
+    match found {
+            Some(path) => read(&path, side),
             None => Err(Error::file(
                 dir,
                 format!("not found: the MANO folder needs {stem}.pkl (as MANO ships it) or its {stem}.npz conversion"),
             )),
         }
-    }
+}
 
-    /// Reads and checks one `.pkl` or `.npz` file.
-    pub fn read(path: &Path, side: Side) -> Result<ManoModel> {
-        if path.extension().is_some_and(|e| e == "pkl") {
-            let mut arrays = pickle::read(path, &ARRAYS)?;
-            return Self::check(path, side, |name| Ok(arrays.remove(name)));
-        }
-        let mut npz = NpzArchive::open(path)
-            .map_err(|e| Error::file(path, format!("not a readable .npz: {e}")))?;
-        Self::check(path, side, |name| {
-            let file = npz
-                .by_name(name)
-                .map_err(|e| Error::file(path, format!("array `{name}`: {e}")))?;
-            file.map(|f| {
-                Array::read(f).map_err(|e| Error::file(path, format!("array `{name}`: {e}")))
-            })
+/// Reads and checks one `.pkl` or `.npz` file.
+pub fn read(path: &Path, side: Side) -> Result<SkinnedHand> {
+    if path.extension().is_some_and(|e| e == "pkl") {
+        let mut arrays = pickle::read(path, &ARRAYS)?;
+        return check(path, side, |name| Ok(arrays.remove(name)));
+    }
+    let mut npz = NpzArchive::open(path)
+        .map_err(|e| Error::file(path, format!("not a readable .npz: {e}")))?;
+    check(path, side, |name| {
+        let file = npz
+            .by_name(name)
+            .map_err(|e| Error::file(path, format!("array `{name}`: {e}")))?;
+        file.map(|f| Array::read(f).map_err(|e| Error::file(path, format!("array `{name}`: {e}"))))
             .transpose()
-        })
-    }
+    })
+}
 
-    /// Builds the model from the arrays `source` gives by name, whichever file they
-    /// came from, checking their shapes and values.
-    fn check(
-        path: &Path,
-        side: Side,
-        mut source: impl FnMut(&str) -> Result<Option<Array>>,
-    ) -> Result<ManoModel> {
-        let mut get = |name: &str, required: bool| -> Result<Option<Array>> {
-            match source(name)? {
-                None if required => Err(Error::file(path, format!("array `{name}` is missing"))),
-                a => Ok(a),
-            }
-        };
-        let bad = |name: &str, want: &str, a: &Array| {
-            Error::file(
-                path,
-                format!("array `{name}` has shape {:?}, expected {want}", a.shape),
-            )
-        };
-        let v = N_VERTICES as u64;
-        let j = N_JOINTS as u64;
-        let arrays = (
-            get("v_template", true)?.unwrap(),
-            get("shapedirs", false)?,
-            get("posedirs", false)?,
-            get("J_regressor", true)?.unwrap(),
-            get("weights", true)?.unwrap(),
-            get("kintree_table", true)?.unwrap(),
-            get("f", true)?.unwrap(),
-            get("hands_mean", true)?.unwrap(),
-        );
-        let (v_template, shapedirs, posedirs, j_regressor, weights, kintree, f, mean) = arrays;
-        if v_template.shape != [v, 3] {
-            return Err(bad("v_template", "(778, 3)", &v_template));
+/// Builds the model from the arrays `source` gives by name, whichever file they came
+/// from, checking their shapes and values.
+fn check(
+    path: &Path,
+    side: Side,
+    mut source: impl FnMut(&str) -> Result<Option<Array>>,
+) -> Result<SkinnedHand> {
+    let mut get = |name: &str, required: bool| -> Result<Option<Array>> {
+        match source(name)? {
+            None if required => Err(Error::file(path, format!("array `{name}` is missing"))),
+            a => Ok(a),
         }
-        let (shapedirs, n_betas) = match shapedirs {
-            Some(s) if s.shape.len() == 3 && s.shape[..2] == [v, 3] => {
-                let k = s.shape[2] as usize;
-                (s.values, k)
-            }
-            Some(s) => return Err(bad("shapedirs", "(778, 3, K)", &s)),
-            None => (Vec::new(), 0),
-        };
-        let posedirs = match posedirs {
-            Some(p) if p.shape == [v, 3, N_POSE_FEATURES as u64] => p.values,
-            Some(p) => return Err(bad("posedirs", "(778, 3, 135)", &p)),
-            None => Vec::new(),
-        };
-        if j_regressor.shape != [j, v] {
-            return Err(bad(
-                "J_regressor",
-                "(16, 778), dense (convert a sparse one with .todense())",
-                &j_regressor,
-            ));
+    };
+    let bad = |name: &str, want: &str, a: &Array| {
+        Error::file(
+            path,
+            format!("array `{name}` has shape {:?}, expected {want}", a.shape),
+        )
+    };
+    let v = N_VERTICES as u64;
+    let j = N_JOINTS as u64;
+    let arrays = (
+        get("v_template", true)?.unwrap(),
+        get("shapedirs", false)?,
+        get("posedirs", false)?,
+        get("J_regressor", true)?.unwrap(),
+        get("weights", true)?.unwrap(),
+        get("kintree_table", true)?.unwrap(),
+        get("f", true)?.unwrap(),
+        get("hands_mean", true)?.unwrap(),
+    );
+    let (v_template, shapedirs, posedirs, j_regressor, weights, kintree, f, mean) = arrays;
+    if v_template.shape != [v, 3] {
+        return Err(bad("v_template", "(778, 3)", &v_template));
+    }
+    let (shapedirs, n_betas) = match shapedirs {
+        Some(s) if s.shape.len() == 3 && s.shape[..2] == [v, 3] => {
+            let k = s.shape[2] as usize;
+            (s.values, k)
         }
-        if weights.shape != [v, j] {
-            return Err(bad("weights", "(778, 16)", &weights));
-        }
-        if kintree.shape != [2, j] {
-            return Err(bad("kintree_table", "(2, 16)", &kintree));
-        }
-        // Row 0 holds the parents; the root's is -1 or 2^32 - 1, so only the others count.
-        let parents_ok = PARENTS
-            .iter()
-            .zip(&kintree.values[..N_JOINTS])
-            .all(|(want, got)| want.is_none_or(|p| p as f64 == *got));
-        if !parents_ok {
-            return Err(Error::file(
-                path,
-                format!(
-                    "array `kintree_table` has parents {:?}, not MANO's joint layout",
-                    &kintree.values[..N_JOINTS]
-                ),
-            ));
-        }
-        if f.shape.len() != 2 || f.shape[1] != 3 {
-            return Err(bad("f", "(F, 3)", &f));
-        }
-        let faces = f
-            .values
-            .chunks_exact(3)
-            .map(|t| {
-                let idx = [t[0] as u32, t[1] as u32, t[2] as u32];
-                let valid = t
-                    .iter()
-                    .all(|x| x.fract() == 0.0 && *x >= 0.0 && *x < v as f64);
-                valid.then_some(idx).ok_or_else(|| {
-                    Error::file(path, format!("array `f` has a face {t:?} outside 0..778"))
-                })
+        Some(s) => return Err(bad("shapedirs", "(778, 3, K)", &s)),
+        None => (Vec::new(), 0),
+    };
+    let posedirs = match posedirs {
+        Some(p) if p.shape == [v, 3, N_POSE_FEATURES as u64] => p.values,
+        Some(p) => return Err(bad("posedirs", "(778, 3, 135)", &p)),
+        None => Vec::new(),
+    };
+    if j_regressor.shape != [j, v] {
+        return Err(bad(
+            "J_regressor",
+            "(16, 778), dense (convert a sparse one with .todense())",
+            &j_regressor,
+        ));
+    }
+    if weights.shape != [v, j] {
+        return Err(bad("weights", "(778, 16)", &weights));
+    }
+    if kintree.shape != [2, j] {
+        return Err(bad("kintree_table", "(2, 16)", &kintree));
+    }
+    // Row 0 holds the parents; the root's is -1 or 2^32 - 1, so only the others count.
+    let parents_ok = PARENTS
+        .iter()
+        .zip(&kintree.values[..N_JOINTS])
+        .all(|(want, got)| want.is_none_or(|p| p as f64 == *got));
+    if !parents_ok {
+        return Err(Error::file(
+            path,
+            format!(
+                "array `kintree_table` has parents {:?}, not MANO's joint layout",
+                &kintree.values[..N_JOINTS]
+            ),
+        ));
+    }
+    if f.shape.len() != 2 || f.shape[1] != 3 {
+        return Err(bad("f", "(F, 3)", &f));
+    }
+    let faces = f
+        .values
+        .chunks_exact(3)
+        .map(|t| {
+            let idx = [t[0] as u32, t[1] as u32, t[2] as u32];
+            let valid = t
+                .iter()
+                .all(|x| x.fract() == 0.0 && *x >= 0.0 && *x < v as f64);
+            valid.then_some(idx).ok_or_else(|| {
+                Error::file(path, format!("array `f` has a face {t:?} outside 0..778"))
             })
-            .collect::<Result<Vec<_>>>()?;
-        if mean.values.len() != N_POSE - 3 {
-            return Err(bad("hands_mean", "(45,)", &mean));
-        }
-        let mut hands_mean = [0.0; N_POSE - 3];
-        hands_mean.copy_from_slice(&mean.values);
-        let all = [
-            ("v_template", &v_template.values),
-            ("shapedirs", &shapedirs),
-            ("posedirs", &posedirs),
-            ("J_regressor", &j_regressor.values),
-            ("weights", &weights.values),
-            ("hands_mean", &mean.values),
-        ];
-        if let Some((name, _)) = all.iter().find(|(_, a)| a.iter().any(|x| !x.is_finite())) {
-            return Err(Error::file(
-                path,
-                format!("array `{name}` has a NaN or infinite value"),
-            ));
-        }
-        Ok(ManoModel {
-            side,
-            rig: Rig {
-                v_template: v_template
-                    .values
-                    .chunks_exact(3)
-                    .map(|p| [p[0], p[1], p[2]])
-                    .collect(),
-                shapedirs,
-                n_betas,
-                posedirs,
-                j_regressor: j_regressor.values,
-                weights: weights.values,
-                parents: PARENTS,
-            },
-            faces,
-            hands_mean,
         })
+        .collect::<Result<Vec<_>>>()?;
+    if mean.values.len() != N_POSE - 3 {
+        return Err(bad("hands_mean", "(45,)", &mean));
     }
-
-    /// Poses the hand of a grasp record.
-    pub fn build(&self, spec: &HandSpec) -> Result<HandMesh> {
-        let mut pose = full_pose(spec.global_orient.as_deref(), spec.hand_pose.as_deref())
-            .map_err(Error::input)?;
-        if !spec.flat_hand_mean.unwrap_or(false) {
-            for (p, m) in pose[3..].iter_mut().zip(&self.hands_mean) {
-                *p += m;
-            }
-        }
-        let betas = spec.betas.as_deref().unwrap_or(&[]);
-        if betas.len() > self.rig.n_betas {
-            return Err(Error::input(format!(
-                "hand.betas has {} values; this MANO model has {} shape components",
-                betas.len(),
-                self.rig.n_betas
-            )));
-        }
-        let transl: Vec3 = match spec.transl.as_deref() {
-            None => [0.0; 3],
-            Some([x, y, z]) => [*x, *y, *z],
-            Some(t) => {
-                return Err(Error::input(format!(
-                    "hand.transl has {} values, not 3",
-                    t.len()
-                )))
-            }
-        };
-        let posed = pose_rig(&self.rig, &pose, betas, transl);
-        let tips = match self.side {
+    let mut hands_mean = [0.0; N_POSE - 3];
+    hands_mean.copy_from_slice(&mean.values);
+    let all = [
+        ("v_template", &v_template.values),
+        ("shapedirs", &shapedirs),
+        ("posedirs", &posedirs),
+        ("J_regressor", &j_regressor.values),
+        ("weights", &weights.values),
+        ("hands_mean", &mean.values),
+    ];
+    if let Some((name, _)) = all.iter().find(|(_, a)| a.iter().any(|x| !x.is_finite())) {
+        return Err(Error::file(
+            path,
+            format!("array `{name}` has a NaN or infinite value"),
+        ));
+    }
+    let mut closed_faces = faces.clone();
+    closed_faces.extend(WRIST_CAP_RIGHT.iter().map(|&[a, b, c]| match side {
+        Side::Right => [a, b, c],
+        Side::Left => [c, b, a],
+    }));
+    Ok(SkinnedHand {
+        side,
+        rig: Rig {
+            v_template: v_template
+                .values
+                .chunks_exact(3)
+                .map(|p| [p[0], p[1], p[2]])
+                .collect(),
+            shapedirs,
+            n_betas,
+            posedirs,
+            joints: RestJoints::Regressed(j_regressor.values),
+            weights: weights.values,
+            parents: PARENTS,
+        },
+        open_faces: faces.into(),
+        closed_faces: closed_faces.into(),
+        mean_pose: hands_mean,
+        fingertips: match side {
             Side::Right => TIPS_RIGHT,
             Side::Left => TIPS_LEFT,
-        };
-        let mut points = posed.joints;
-        points.extend(tips.iter().map(|&i| posed.vertices[i]));
-        let keypoints = KEYPOINTS_21.iter().map(|&i| points[i]).collect();
-        let mut closed_faces = self.faces.clone();
-        closed_faces.extend(WRIST_CAP_RIGHT.iter().map(|&[a, b, c]| match self.side {
-            Side::Right => [a, b, c],
-            Side::Left => [c, b, a],
-        }));
-        Ok(HandMesh {
-            vertices: posed.vertices,
-            open_faces: self.faces.clone(),
-            closed_faces,
-            keypoints: Some(keypoints),
-        })
-    }
+        },
+        contact_zones: zone_labels(),
+    })
 }
 
 /// `hand.model = "mano"`: the model comes from the run's MANO folder, read once.
@@ -414,12 +393,12 @@ fn to_c_order(values: &[f64], shape: &[u64]) -> Vec<f64> {
 }
 
 /// Where `ctx` finds a side's model: the MANO folder, or why there is none.
-pub(super) fn load_for(dir: Option<&Path>, side: Side) -> Result<ManoModel> {
+pub(super) fn load_for(dir: Option<&Path>, side: Side) -> Result<SkinnedHand> {
     let dir = dir.ok_or_else(|| {
         Error::input(format!(
             "hand.model `mano` needs the MANO model: pass --mano-dir DIR or set GRASPBENCH_MANO_DIR to the folder with {}.pkl (or .npz)",
             side.file_stem()
         ))
     })?;
-    ManoModel::load(dir, side)
+    load(dir, side)
 }

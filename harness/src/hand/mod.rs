@@ -1,10 +1,13 @@
 //! Hand models: what turns a grasp record's `hand` into a mesh. One trait, one
-//! implementation per model: `mesh` (a mesh file) is here, `mano` (the user's MANO
-//! model, posed by [`kinematics`]) in [`mano`]; the built-in `open` hand is to come.
+//! implementation per model: `mesh` (a mesh file) is here; `mano` (the user's MANO
+//! model, [`mano`]) and `open` (the built-in hand, [`open`]) are both a
+//! [`skinned::SkinnedHand`], posed by [`kinematics`].
 
 pub mod kinematics;
 pub mod mano;
+pub mod open;
 pub mod poses;
+pub mod skinned;
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
@@ -13,7 +16,9 @@ use crate::error::Result;
 use crate::grasp::HandSpec;
 use crate::io::load_mesh;
 use crate::mesh::{Mesh, Vec3};
-use mano::{Mano, ManoModel, Side};
+use mano::{Mano, Side};
+use open::OpenHand;
+use skinned::SkinnedHand;
 
 /// A posed hand in the grasp's frame.
 #[derive(Clone, Debug)]
@@ -25,9 +30,26 @@ pub struct HandMesh {
     pub closed_faces: Vec<[u32; 3]>,
     /// The 21 keypoints (wrist, then thumb to pinky, base to tip), for parametric hands.
     pub keypoints: Option<Vec<Vec3>>,
+    /// Each vertex's contact zone ([`skinned::ZONE_NAMES`] or [`skinned::NO_ZONE`]),
+    /// for parametric hands.
+    pub contact_zones: Option<Arc<[u8]>>,
+    /// Tip vertices, thumb to pinky, for parametric hands.
+    pub fingertips: Option<[usize; 5]>,
 }
 
 impl HandMesh {
+    /// A hand that is only a mesh (no keypoints, zones or tips), used for both face sets.
+    pub fn from_mesh(mesh: Mesh) -> HandMesh {
+        HandMesh {
+            vertices: mesh.vertices,
+            open_faces: mesh.faces.clone(),
+            closed_faces: mesh.faces,
+            keypoints: None,
+            contact_zones: None,
+            fingertips: None,
+        }
+    }
+
     pub fn open(&self) -> Mesh {
         Mesh::new(self.vertices.clone(), self.open_faces.clone())
     }
@@ -50,7 +72,7 @@ pub struct HandContext {
 }
 
 /// A side's MANO model once read, or why it could not be.
-type ModelSlot = OnceLock<std::result::Result<Arc<ManoModel>, String>>;
+type ModelSlot = OnceLock<std::result::Result<Arc<SkinnedHand>, String>>;
 
 impl HandContext {
     pub fn new(grasp_dir: PathBuf, mano_dir: Option<PathBuf>) -> HandContext {
@@ -62,7 +84,7 @@ impl HandContext {
     }
 
     /// The MANO model of `side`, read on first use.
-    pub fn mano(&self, side: Side) -> Result<Arc<ManoModel>> {
+    pub fn mano(&self, side: Side) -> Result<Arc<SkinnedHand>> {
         self.mano[side as usize]
             .get_or_init(|| {
                 mano::load_for(self.mano_dir.as_deref(), side)
@@ -100,13 +122,7 @@ impl HandModel for MeshFileHand {
                 "hand mesh not found (hand.path is relative to the grasp file's folder)",
             ));
         }
-        let mesh = load_mesh(&path, 1.0)?;
-        Ok(HandMesh {
-            vertices: mesh.vertices,
-            open_faces: mesh.faces.clone(),
-            closed_faces: mesh.faces,
-            keypoints: None,
-        })
+        Ok(HandMesh::from_mesh(load_mesh(&path, 1.0)?))
     }
 }
 
@@ -124,9 +140,7 @@ pub fn hand_model(name: &str) -> Result<&'static dyn HandModel> {
     match name {
         "mesh" => Ok(&MeshFileHand),
         "mano" => Ok(&Mano),
-        "open" => Err(crate::error::Error::input(format!(
-            "hand model `{name}` is not in this build yet; give hand meshes (`\"model\": \"mesh\", \"path\": ...`) or MANO parameters (`\"model\": \"mano\"`)"
-        ))),
+        "open" => Ok(&OpenHand),
         _ => Err(crate::error::Error::input(format!(
             "unknown hand model `{name}`: use `mesh`, `mano` or `open`"
         ))),

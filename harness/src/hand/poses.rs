@@ -1,20 +1,23 @@
-//! Hands to look at (`graspbench hand export`): MANO's named poses, kept here as data,
-//! or the hand of one grasp record.
+//! Hands to look at (`graspbench hand export`): named poses of a MANO-layout hand
+//! (`mano` or `open`), kept here as data, or the hand of one grasp record.
 //!
-//! The named poses, as a record's `hand` (`model = "mano"`, zero `global_orient`):
+//! The named poses, as a record's `hand` (zero `global_orient`):
 //! - `flat`: all 45 articulation values zero, `flat_hand_mean = true`: the template.
-//! - `mean`: zero `hand_pose`, `flat_hand_mean = false`: MANO's own `hands_mean`.
-//! - `fist`: [`FIST_DEGREES`] added to `flat`, each joint flexed about `+z`, the axis
-//!   of finger flexion in the right hand's rest frame (fingers along `-x`, palm facing
-//!   `-y`); the left hand's frame is the right's mirrored in `x`, so its axis-angle
-//!   values are mirrored too (`(x, y, z) -> (x, -y, -z)`).
+//! - `mean`: zero `hand_pose`, `flat_hand_mean = false`: the model's mean pose (MANO's
+//!   `hands_mean`; the open hand's relaxed pose).
+//! - `fist`: [`FIST_DEGREES`] added to `flat`, each joint flexed about its
+//!   [`flexion_axes`] on MANO's mean rest skeleton (the open hand's); the left hand's
+//!   skeleton is the right's mirrored in `x`, so its axes come out mirrored as
+//!   axis-angle values mirror (`(x, y, z) -> (x, -y, -z)`).
 
 use std::path::Path;
 
-use super::kinematics::N_POSE;
+use super::kinematics::{RestJoints, N_JOINTS, N_POSE};
 use super::mano::Side;
+use super::open;
 use crate::error::{Error, Result};
 use crate::grasp::{GraspReader, HandSpec};
+use crate::mesh::{cross, norm, scale, sub, Vec3};
 
 /// The names [`named`] knows.
 pub const NAMES: [&str; 3] = ["flat", "mean", "fist"];
@@ -30,21 +33,43 @@ pub const FIST_DEGREES: [[f64; 3]; 5] = [
     [20.0, 30.0, 30.0],
 ];
 
+/// Each articulated joint's flexion axis (joints 1..15): its bone (to its child; a
+/// finger's last bone takes its parent's) crossed with the palm normal `-y`, so that a
+/// positive angle curls the finger toward the palm. scripts/open-hand/convert.py
+/// computes the open hand's relaxed pose with the same axes.
+pub fn flexion_axes(
+    joints: &[Vec3; N_JOINTS],
+    parents: &[Option<usize>; N_JOINTS],
+) -> [Vec3; N_JOINTS - 1] {
+    let child = |j: usize| (0..N_JOINTS).find(|&c| parents[c] == Some(j));
+    std::array::from_fn(|k| {
+        let j = k + 1;
+        let (a, b) = match child(j) {
+            Some(c) => (j, c),
+            None => (parents[j].expect("a finger joint has a parent"), j),
+        };
+        let axis = cross(sub(joints[b], joints[a]), [0.0, -1.0, 0.0]);
+        scale(axis, 1.0 / norm(axis))
+    })
+}
+
 /// `fist` as 45 axis-angle values (15 joints x 3) for `side`.
 pub fn fist(side: Side) -> [f64; N_POSE - 3] {
-    let mirror = match side {
-        Side::Right => 1.0,
-        Side::Left => -1.0,
+    let rig = &open::hand(side).rig;
+    let RestJoints::Fixed(joints) = &rig.joints else {
+        unreachable!("the open hand's joints are fixed")
     };
+    let axes = flexion_axes(joints, &rig.parents);
     let mut pose = [0.0; N_POSE - 3];
-    for (joint, deg) in FIST_DEGREES.iter().flatten().enumerate() {
-        pose[3 * joint + 2] = mirror * deg.to_radians();
+    for (k, deg) in FIST_DEGREES.iter().flatten().enumerate() {
+        pose[3 * k..3 * k + 3].copy_from_slice(&scale(axes[k], deg.to_radians()));
     }
     pose
 }
 
-/// The named pose as a MANO hand of `side`, or `None` for a name not in [`NAMES`].
-pub fn named(name: &str, side: Side) -> Option<HandSpec> {
+/// The named pose as a hand of `model` (`mano` or `open`) and `side`, or `None` for a
+/// name not in [`NAMES`].
+pub fn named(name: &str, model: &str, side: Side) -> Option<HandSpec> {
     let (hand_pose, flat_hand_mean) = match name {
         "flat" => ([0.0; N_POSE - 3], true),
         "mean" => ([0.0; N_POSE - 3], false),
@@ -52,7 +77,7 @@ pub fn named(name: &str, side: Side) -> Option<HandSpec> {
         _ => return None,
     };
     Some(HandSpec {
-        model: "mano".into(),
+        model: model.into(),
         side: Some(side_name(side).into()),
         hand_pose: Some(hand_pose.to_vec()),
         flat_hand_mean: Some(flat_hand_mean),
@@ -105,11 +130,11 @@ mod tests {
     #[test]
     fn named_poses_are_mano_hands() {
         for name in NAMES {
-            let spec = named(name, Side::Left).unwrap();
+            let spec = named(name, "mano", Side::Left).unwrap();
             assert_eq!(spec.model, "mano");
             assert_eq!(spec.side.as_deref(), Some("left"));
             assert_eq!(spec.hand_pose.map(|p| p.len()), Some(45));
         }
-        assert!(named("open", Side::Right).is_none());
+        assert!(named("open", "mano", Side::Right).is_none());
     }
 }

@@ -10,12 +10,7 @@ use harness::protocol::by_name;
 use harness::results::Figures;
 
 pub fn hand(mesh: Mesh) -> HandMesh {
-    HandMesh {
-        vertices: mesh.vertices,
-        open_faces: mesh.faces.clone(),
-        closed_faces: mesh.faces,
-        keypoints: None,
-    }
+    HandMesh::from_mesh(mesh)
 }
 
 pub fn translated(m: Mesh, t: [f64; 3]) -> Mesh {
