@@ -1,10 +1,12 @@
 //! `graspbench demo`: the main job on built-in defaults, with no files needed.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 use harness::evaluate::EvalOptions;
+use harness::hand::mano::Side;
+use harness::hand::{hand_model, poses, HandContext};
 use harness::objects::ObjectSet;
 use harness::pipeline::{self, RunOptions};
 
@@ -27,6 +29,7 @@ pub fn run(a: DemoArgs) -> Result<i32> {
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let mut code = 0;
+    let mut folders = Vec::new();
     for name in ["strict", "grasptta"] {
         let protocol = harness::protocol::by_name(name)?;
         let out = a.out.join(name);
@@ -37,16 +40,67 @@ pub fn run(a: DemoArgs) -> Result<i32> {
             &out,
             protocol,
             EvalOptions::default(),
-            &RunOptions { threads },
+            &RunOptions {
+                threads,
+                shard: None,
+            },
             &bar,
         )?;
         println!("{}", reports::markdown_summary(&report.summary));
         code = code.max(crate::eval::exit_code(&report, true));
+        folders.push(out);
     }
+    write_reports(&folders, &a.out)?;
     println!(
-        "Grasps: {}; results: {}/<protocol>/{{grasps.csv,grasps.jsonl,summary.json}}",
+        "Grasps: {}; results: {}/<protocol>/{{grasps.csv,grasps.jsonl,summary.json}}; report: {}/report.{{md,html}}, plots in {}/plots/",
         grasps.display(),
+        a.out.display(),
+        a.out.display(),
         a.out.display()
     );
     Ok(code)
+}
+
+/// What a user makes of the results next: the tables and an HTML report of both
+/// protocols, the README's plots (max depth per method, displacement histogram, the
+/// `wrap` contact map under `strict`, best and worst grasps by max depth).
+fn write_reports(folders: &[PathBuf], out: &Path) -> Result<()> {
+    use reports::export::{tables_of, Exporter, Markdown};
+    use reports::plot::{self, Format};
+    let results = folders
+        .iter()
+        .map(|f| reports::load::load(f))
+        .collect::<Result<Vec<_>>>()?;
+    let write = |name: &str, bytes: &[u8]| -> Result<()> {
+        let path = out.join(name);
+        std::fs::write(&path, bytes).with_context(|| format!("{}: cannot write", path.display()))
+    };
+    write(
+        "report.md",
+        Markdown.export(&tables_of(&results)).as_bytes(),
+    )?;
+    write("report.html", reports::html::report(&results)?.as_bytes())?;
+    std::fs::create_dir_all(out.join("plots"))?;
+    write(
+        "plots/max_depth_cm.png",
+        &plot::distribution(&results, "max_depth_cm", Format::Png)?,
+    )?;
+    write(
+        "plots/displacement.png",
+        &plot::displacement_histogram(&results, Format::Png)?,
+    )?;
+    let strict = &results[0];
+    let spec = poses::named("flat", "open", Side::Right).expect("the open hand has a flat pose");
+    let hand = hand_model("open")?.build(&spec, &HandContext::new(PathBuf::new(), None))?;
+    let map = plot::contact_map(strict, "wrap", &hand)?;
+    write(
+        "plots/contact_wrap.png",
+        &plot::encode_image(&map, Format::Png)?,
+    )?;
+    let thumbs = plot::thumbnails(strict, &plot::ThumbnailOptions::new("max_depth_cm", 3))?;
+    write(
+        "plots/best_worst_max_depth.png",
+        &plot::encode_image(&thumbs, Format::Png)?,
+    )?;
+    Ok(())
 }

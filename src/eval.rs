@@ -42,6 +42,10 @@ pub struct EvalArgs {
     /// Exit non-zero when any grasp could not be scored.
     #[arg(long)]
     strict_input: bool,
+    /// Score only share K of N (by grasp id), e.g. for a Slurm array; `graspbench merge`
+    /// joins the shards' folders.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
 }
 
 pub fn run(a: EvalArgs) -> Result<i32> {
@@ -59,6 +63,7 @@ pub fn run(a: EvalArgs) -> Result<i32> {
     let threads = a
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let shard = a.shard.as_deref().map(pipeline::Shard::parse).transpose()?;
     let bar = Bar::new(protocol.name);
     let report = pipeline::run(
         &objects,
@@ -66,14 +71,15 @@ pub fn run(a: EvalArgs) -> Result<i32> {
         &a.out,
         protocol,
         options,
-        &RunOptions { threads },
+        &RunOptions { threads, shard },
         &bar,
     )?;
     print!("{}", reports::markdown_summary(&report.summary));
     eprintln!(
-        "{} grasps scored under `{}`, {} failed{}; results in {}",
+        "{} grasps scored under `{}`{}, {} failed{}; results in {}",
         report.n_grasps - report.n_failed,
         protocol.name,
+        shard.map(|s| format!(" (shard {s})")).unwrap_or_default(),
         report.n_failed,
         if report.n_resumed > 0 {
             format!(" ({} kept from the earlier run)", report.n_resumed)

@@ -4,7 +4,12 @@
 mod demo;
 mod eval;
 mod hand;
+mod merge;
+mod plot;
 mod progress;
+mod regress;
+mod report;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 
@@ -27,6 +32,19 @@ enum Command {
     Demo(demo::DemoArgs),
     /// Hand tools: `hand export` writes a posed hand as OBJ, to look at it.
     Hand(hand::HandArgs),
+    /// Tables (Markdown, LaTeX, CSV, JSON) or an HTML report from results folders.
+    Report(report::ReportArgs),
+    /// One plot (box plot, displacement histogram, contact map, best/worst thumbnails) as
+    /// PNG or SVG.
+    Plot(plot::PlotArgs),
+    /// Compare a run with a baseline: better/same/worse per method and figure; exit 1 on a
+    /// regression beyond tolerance.
+    Regress(regress::RegressArgs),
+    /// Join the results folders of `eval --shard K/N` runs into the bytes of one run.
+    Merge(merge::MergeArgs),
+    /// Score every cell of a sweep config (methods x object sets x protocols x seeds),
+    /// skipping cells whose inputs are unchanged, and write a leaderboard.
+    Sweep(sweep::SweepArgs),
 }
 
 fn main() {
@@ -35,6 +53,11 @@ fn main() {
         Command::Eval(a) => eval::run(a),
         Command::Demo(a) => demo::run(a),
         Command::Hand(a) => hand::run(a),
+        Command::Merge(a) => merge::run(a),
+        Command::Report(a) => report::run(a),
+        Command::Plot(a) => plot::run(a),
+        Command::Regress(a) => regress::run(a),
+        Command::Sweep(a) => sweep::run(a),
     };
     match result {
         Ok(code) => std::process::exit(code),

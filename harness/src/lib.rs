@@ -4,6 +4,7 @@
 pub mod demo;
 pub mod error;
 pub mod evaluate;
+pub mod generate;
 pub mod geometry;
 pub mod grasp;
 pub mod hand;
@@ -18,6 +19,7 @@ pub mod primitives;
 pub mod protocol;
 pub mod results;
 pub mod summary;
+pub mod sweep;
 
 pub use error::{Error, Result};
 

@@ -43,10 +43,57 @@ impl Progress for Quiet {
     fn finish(&self) {}
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct RunOptions {
     /// Worker threads; results do not depend on it.
     pub threads: usize,
+    /// Score only this share of the grasps; [`merge`] joins the shards.
+    pub shard: Option<Shard>,
+}
+
+/// Share `index` of `count` (1-based) of a grasp file, for batch schedulers: a grasp
+/// belongs to the share its id hashes to, so shares are stable whatever the file's order
+/// or the machine, and every copy of a duplicate id lands in the same share.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u32,
+    pub count: u32,
+}
+
+impl Shard {
+    /// `K/N` with 1 <= K <= N.
+    pub fn parse(s: &str) -> Result<Self> {
+        let bad = || {
+            Error::input(format!("shard `{s}`: expected K/N with 1 <= K <= N, e.g. 2/8 (Slurm: $((SLURM_ARRAY_TASK_ID+1))/$SLURM_ARRAY_TASK_COUNT)"))
+        };
+        let (k, n) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count): (u32, u32) = (
+            k.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        if index == 0 || index > count {
+            return Err(bad());
+        }
+        Ok(Self { index, count })
+    }
+
+    /// Whether a grasp file line is in this share: by grasp id, or by line number for a
+    /// line that has no readable id.
+    pub fn contains(&self, line: &GraspLine) -> bool {
+        let key = match &line.record {
+            Ok(r) => format!("id:{}", r.id),
+            Err(_) => format!("line:{}", line.line),
+        };
+        let h = Sha256::digest(key.as_bytes());
+        let v = u64::from_le_bytes(h[..8].try_into().expect("8 bytes"));
+        v % self.count as u64 == (self.index - 1) as u64
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
 }
 
 /// The settings a run's results depend on; a resumed run must match them.
@@ -62,6 +109,9 @@ pub struct RunConfig {
     pub hand_model: Option<String>,
     pub mano_dir: Option<PathBuf>,
     pub decomposition: sim::DecompositionParams,
+    /// `K/N` for one share of the grasps; absent for a whole run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<String>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -77,7 +127,11 @@ pub struct RunSummary {
     pub n_failed: usize,
     pub bootstrap: serde_json::Value,
     pub methods: BTreeMap<String, MethodSummary>,
+    /// Sorted and without repeats, so the bytes do not depend on the thread count.
     pub warnings: Vec<String>,
+    /// `K/N` when these are the results of one share of the grasps.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<String>,
 }
 
 #[derive(Debug)]
@@ -118,6 +172,7 @@ pub fn run(
         hand_model: options.hand_model.clone(),
         mano_dir: options.mano_dir.clone(),
         decomposition: options.decomposition_for(protocol),
+        shard: run.shard.map(|s| s.to_string()),
     };
     check_or_write_config(out_dir, &config)?;
 
@@ -153,8 +208,16 @@ pub fn run(
         .build()
         .map_err(|e| Error::input(format!("cannot start {} threads: {e}", run.threads)))?;
 
-    progress.start(total as u64, kept.len() as u64);
-    let mut reader = GraspReader::open(grasps)?;
+    let shard = run.shard;
+    // Lines read, in or out of the shard: the progress bar counts the whole file.
+    let read = std::cell::Cell::new(0u64);
+    let mut reader = GraspReader::open(grasps)?.filter(|l| {
+        read.set(read.get() + 1);
+        match (l, shard) {
+            (Ok(l), Some(s)) => s.contains(l),
+            _ => true,
+        }
+    });
     let mut seen: HashMap<String, usize> = HashMap::new();
     let mut results: Vec<GraspResult> = Vec::with_capacity(total);
     // Results of the earlier run stand for the first input records; check that they do.
@@ -169,6 +232,8 @@ pub fn run(
         results.push(light(old));
     }
     let n_resumed = results.len();
+    progress.start(total as u64, read.get());
+    let mut reported = read.get();
     // Large enough that uneven grasps (a drop test costs 0.1 to 60 ms) balance across
     // threads within a chunk; each chunk is written and flushed when done.
     let chunk_size = run.threads.max(1) * 64;
@@ -210,7 +275,8 @@ pub fn run(
         }
         jsonl.flush().map_err(|e| Error::file(&jsonl_path, e))?;
         csv.flush().map_err(|e| Error::file(&csv_path, e))?;
-        progress.advance(chunk.len() as u64);
+        progress.advance(read.get() - reported);
+        reported = read.get();
     }
     progress.finish();
 
@@ -248,8 +314,14 @@ pub fn run(
         n_failed: results.iter().filter(|r| !r.is_ok()).count(),
         bootstrap: serde_json::json!({"resamples": BOOTSTRAP_RESAMPLES, "seed": BOOTSTRAP_SEED, "interval": 0.95}),
         methods: summarize(&results),
-        warnings: warnings.into_inner().unwrap(),
+        warnings: sorted_unique(warnings.into_inner().unwrap()),
+        shard: config.shard.clone(),
     };
+    finish(out_dir, summary, n_resumed)
+}
+
+/// Writes the summary and reports the run.
+fn finish(out_dir: &Path, summary: RunSummary, n_resumed: usize) -> Result<RunReport> {
     write_atomic(
         &out_dir.join(SUMMARY_FILE),
         &serde_json::to_vec_pretty(&summary).expect("summary serialises"),
@@ -312,6 +384,141 @@ fn score_line(
         Err(e) => r.status = format!("{here}: grasp `{}`: {e}", rec.id),
     }
     r
+}
+
+/// Lines in order, each once.
+fn sorted_unique(mut v: Vec<String>) -> Vec<String> {
+    v.sort();
+    v.dedup();
+    v
+}
+
+/// Joins the results folders of shards 1/N..N/N of one run into `out_dir`, with exactly
+/// the bytes that one unsharded run writes: results in input order, the CSV, the run
+/// record and the summary (recomputed over all grasps; nothing is rescored).
+pub fn merge(shard_dirs: &[PathBuf], out_dir: &Path) -> Result<RunReport> {
+    struct Part {
+        config: RunConfig,
+        summary: RunSummary,
+        lines: Vec<(usize, String, GraspResult)>,
+    }
+    let mut parts = Vec::new();
+    for dir in shard_dirs {
+        let read_json = |name: &str| -> Result<String> {
+            let p = dir.join(name);
+            std::fs::read_to_string(&p).map_err(|e| {
+                Error::file(
+                    &p,
+                    format!("cannot read ({e}); is this a finished shard's results folder?"),
+                )
+            })
+        };
+        let config: RunConfig = serde_json::from_str(&read_json(RUN_FILE)?)
+            .map_err(|e| Error::file(&dir.join(RUN_FILE), format!("unreadable run record: {e}")))?;
+        let summary: RunSummary = serde_json::from_str(&read_json(SUMMARY_FILE)?).map_err(|e| {
+            Error::file(&dir.join(SUMMARY_FILE), format!("unreadable summary: {e}"))
+        })?;
+        let text = read_json(JSONL_FILE)?;
+        let mut lines = Vec::new();
+        for (i, l) in text.lines().enumerate() {
+            let r: GraspResult = serde_json::from_str(l).map_err(|e| {
+                Error::file(
+                    &dir.join(JSONL_FILE),
+                    format!("line {}: unreadable result: {e}", i + 1),
+                )
+            })?;
+            lines.push((r.line, l.to_string(), r));
+        }
+        parts.push(Part {
+            config,
+            summary,
+            lines,
+        });
+    }
+    let first = parts
+        .first()
+        .ok_or_else(|| Error::input("merge: no shard folders given"))?;
+    let count = first
+        .config
+        .shard
+        .as_deref()
+        .map(Shard::parse)
+        .transpose()?
+        .ok_or_else(|| {
+            Error::file(
+                &shard_dirs[0],
+                "not a shard's results (its run.json has no shard)",
+            )
+        })?
+        .count;
+    let mut have = vec![None::<&PathBuf>; count as usize];
+    for (p, dir) in parts.iter().zip(shard_dirs) {
+        let s = p
+            .config
+            .shard
+            .as_deref()
+            .map(Shard::parse)
+            .transpose()?
+            .ok_or_else(|| Error::file(dir, "not a shard's results (its run.json has no shard)"))?;
+        let whole = |c: &RunConfig| RunConfig {
+            shard: None,
+            ..c.clone()
+        };
+        if s.count != count || whole(&p.config) != whole(&first.config) {
+            return Err(Error::file(
+                dir,
+                format!("is not a shard of the same run as {} (settings, grasp file or shard count differ)", shard_dirs[0].display()),
+            ));
+        }
+        if let Some(other) = have[s.index as usize - 1].replace(dir) {
+            return Err(Error::file(
+                dir,
+                format!("shard {s} again (also {})", other.display()),
+            ));
+        }
+    }
+    if let Some(k) = have.iter().position(Option::is_none) {
+        return Err(Error::input(format!(
+            "merge: shard {}/{count} is missing",
+            k + 1
+        )));
+    }
+
+    let mut lines: Vec<(usize, String, GraspResult)> =
+        parts.iter().flat_map(|p| p.lines.iter().cloned()).collect();
+    lines.sort_by_key(|(line, _, _)| *line);
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| Error::file(out_dir, format!("cannot create the output folder: {e}")))?;
+    let config = RunConfig {
+        shard: None,
+        ..first.config.clone()
+    };
+    write_atomic(
+        &out_dir.join(RUN_FILE),
+        &serde_json::to_vec_pretty(&config).expect("config serialises"),
+    )?;
+    let mut jsonl = String::new();
+    for (_, text, _) in &lines {
+        jsonl.push_str(text);
+        jsonl.push('\n');
+    }
+    write_atomic(&out_dir.join(JSONL_FILE), jsonl.as_bytes())?;
+    let results: Vec<GraspResult> = lines.into_iter().map(|(_, _, r)| light(r)).collect();
+    rewrite_csv(&out_dir.join(CSV_FILE), &results)?;
+    let summary = RunSummary {
+        n_grasps: results.len(),
+        n_failed: results.iter().filter(|r| !r.is_ok()).count(),
+        methods: summarize(&results),
+        warnings: sorted_unique(
+            parts
+                .iter()
+                .flat_map(|p| p.summary.warnings.clone())
+                .collect(),
+        ),
+        shard: None,
+        ..first.summary.clone()
+    };
+    finish(out_dir, summary, 0)
 }
 
 /// The part of a result the summary needs (drops the contact map).

@@ -174,7 +174,9 @@ pub fn bootstrap_ci(values: &[f64], resamples: usize, seed: u64) -> [f64; 2] {
     [quantile(&means, 0.025), quantile(&means, 0.975)]
 }
 
-fn quantile(sorted: &[f64], q: f64) -> f64 {
+/// The q-quantile of sorted values (linear interpolation between order statistics), as
+/// the bootstrap intervals use it.
+pub fn quantile(sorted: &[f64], q: f64) -> f64 {
     let pos = q * (sorted.len() - 1) as f64;
     let (i, frac) = (pos.floor() as usize, pos - pos.floor());
     if i + 1 < sorted.len() {
@@ -185,7 +187,9 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
 }
 
 /// A small, explicit generator, so the interval never depends on a crate's version.
-struct SplitMix64(u64);
+/// Public so that other bootstrap intervals (e.g. of a difference of means) draw from the
+/// same stream definition.
+pub struct SplitMix64(pub u64);
 
 impl SplitMix64 {
     fn next(&mut self) -> u64 {
@@ -196,7 +200,8 @@ impl SplitMix64 {
         z ^ (z >> 31)
     }
 
-    fn below(&mut self, n: usize) -> usize {
+    /// Uniform index in `0..n`.
+    pub fn below(&mut self, n: usize) -> usize {
         ((self.next() as u128 * n as u128) >> 64) as usize
     }
 }

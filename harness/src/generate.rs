@@ -1,0 +1,288 @@
+//! Grasp generators: one [`GraspGenerator`] trait that every method implements (native
+//! baselines, G-HOP), a [`Registry`] by name (as lm-evaluation-harness registers
+//! models), and [`generate_file`], which runs a generator over an object set into a
+//! grasp file.
+//!
+//! Every generated record carries its seed: the run's seed mixed with the object id and
+//! the grasp's index, so one grasp can be regenerated alone, and results do not depend
+//! on the order or number of threads.
+
+use std::collections::BTreeSet;
+use std::fs::OpenOptions;
+use std::io::{BufRead, BufReader, Write};
+use std::path::Path;
+
+use rayon::prelude::*;
+use sha2::{Digest, Sha256};
+
+use crate::error::{Error, Result};
+use crate::grasp::GraspRecord;
+use crate::hand::mano::Side;
+use crate::mesh::Mesh;
+use crate::objects::{ObjectSet, ObjectSpec};
+use crate::pipeline::Progress;
+
+/// What every generator is asked.
+#[derive(Clone, Debug)]
+pub struct GenerateOptions {
+    /// Grasps per object.
+    pub n: usize,
+    /// The run's seed; each grasp's own seed is derived from it ([`grasp_seed`]).
+    pub seed: u64,
+    /// `open` (default, no files) or `mano`.
+    pub hand_model: String,
+    pub side: Side,
+    /// Worker threads (objects x grasps run in parallel).
+    pub threads: usize,
+}
+
+impl Default for GenerateOptions {
+    fn default() -> Self {
+        Self {
+            n: 1,
+            seed: 0,
+            hand_model: "open".into(),
+            side: Side::Right,
+            threads: 1,
+        }
+    }
+}
+
+/// One object as a generator sees it: its manifest entry and its mesh (metres).
+pub struct Target<'a> {
+    pub spec: &'a ObjectSpec,
+    pub mesh: &'a Mesh,
+}
+
+/// A method that makes grasps for an object.
+pub trait GraspGenerator: Sync {
+    /// The name `--method` selects and records carry as `method`.
+    fn name(&self) -> &'static str;
+    /// One line for `graspbench methods`.
+    fn summary(&self) -> &'static str;
+    /// What it needs beyond the object (weights, MANO files), or "nothing".
+    fn needs(&self) -> &'static str;
+    /// Per-object work shared by all its grasps (signed-distance fields, ...).
+    fn prepare(&self, target: &Target) -> Result<Box<dyn Prepared + '_>>;
+}
+
+/// A generator readied for one object.
+pub trait Prepared: Send + Sync {
+    /// The `index`-th grasp with its own seed; the record's id, object, method and seed
+    /// are set by the caller.
+    fn grasp(&self, index: usize, seed: u64, opts: &GenerateOptions) -> Result<GraspRecord>;
+}
+
+/// Generators by name.
+#[derive(Default)]
+pub struct Registry {
+    generators: Vec<Box<dyn GraspGenerator>>,
+}
+
+impl Registry {
+    pub fn register(&mut self, g: Box<dyn GraspGenerator>) {
+        assert!(
+            self.get(g.name()).is_none(),
+            "generator `{}` registered twice",
+            g.name()
+        );
+        self.generators.push(g);
+    }
+
+    pub fn get(&self, name: &str) -> Option<&dyn GraspGenerator> {
+        self.generators
+            .iter()
+            .find(|g| g.name() == name)
+            .map(|g| g.as_ref())
+    }
+
+    /// The generator of a name, or an error listing the registered ones.
+    pub fn find(&self, name: &str) -> Result<&dyn GraspGenerator> {
+        self.get(name).ok_or_else(|| {
+            Error::input(format!(
+                "unknown method `{name}`; registered: {} (`graspbench methods` describes them)",
+                self.names().join(", ")
+            ))
+        })
+    }
+
+    pub fn names(&self) -> Vec<&'static str> {
+        self.generators.iter().map(|g| g.name()).collect()
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = &dyn GraspGenerator> {
+        self.generators.iter().map(|g| g.as_ref())
+    }
+}
+
+/// The seed of grasp `index` of `object` in a run seeded `seed`.
+pub fn grasp_seed(seed: u64, object: &str, index: usize) -> u64 {
+    let mut h = Sha256::new();
+    h.update(seed.to_le_bytes());
+    h.update(object.as_bytes());
+    h.update((index as u64).to_le_bytes());
+    u64::from_le_bytes(h.finalize()[..8].try_into().expect("8 bytes"))
+}
+
+/// What [`generate_file`] did.
+#[derive(Debug, Default)]
+pub struct GenerateReport {
+    pub written: usize,
+    /// Objects whose grasps were already in the file from an earlier run.
+    pub kept_objects: usize,
+    /// `(object id, why)` for objects or grasps that could not be generated.
+    pub failures: Vec<(String, String)>,
+}
+
+/// Runs `generator` on every object of `objects`, `opts.n` grasps each, appending the
+/// records to `out` (JSON Lines) one object at a time, flushed, so an interrupted run
+/// keeps what it wrote; a rerun skips objects already complete in the file. A failing
+/// object or grasp is reported and counted; the others go on.
+pub fn generate_file(
+    generator: &dyn GraspGenerator,
+    objects: &ObjectSet,
+    opts: &GenerateOptions,
+    out: &Path,
+    progress: &dyn Progress,
+) -> Result<GenerateReport> {
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
+    }
+    let done = complete_objects(out, generator.name(), opts.n)?;
+    let mut file = OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(out)
+        .map_err(|e| Error::file(out, e))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads.max(1))
+        .build()
+        .map_err(|e| Error::input(format!("cannot start {} threads: {e}", opts.threads)))?;
+    let mut report = GenerateReport::default();
+    let total = (objects.objects.len() * opts.n) as u64;
+    let kept = objects
+        .objects
+        .iter()
+        .filter(|o| done.contains(&o.id))
+        .count();
+    progress.start(total, (kept * opts.n) as u64);
+    for spec in &objects.objects {
+        if done.contains(&spec.id) {
+            report.kept_objects += 1;
+            continue;
+        }
+        let grasps = pool.install(|| object_grasps(generator, spec, opts));
+        let grasps = match grasps {
+            Ok(g) => g,
+            Err(e) => {
+                progress.warn(&format!("object `{}`: {e}", spec.id));
+                report.failures.push((spec.id.clone(), e.to_string()));
+                progress.advance(opts.n as u64);
+                continue;
+            }
+        };
+        let mut text = String::new();
+        for (k, g) in grasps.into_iter().enumerate() {
+            match g {
+                Ok(rec) => {
+                    text.push_str(&serde_json::to_string(&rec).expect("records serialise"));
+                    text.push('\n');
+                    report.written += 1;
+                }
+                Err(e) => {
+                    let what = format!("{}/{}/{k:04}", spec.id, generator.name());
+                    progress.warn(&format!("grasp `{what}`: {e}"));
+                    report.failures.push((what, e.to_string()));
+                }
+            }
+        }
+        file.write_all(text.as_bytes())
+            .and_then(|_| file.flush())
+            .map_err(|e| Error::file(out, e))?;
+        progress.advance(opts.n as u64);
+    }
+    progress.finish();
+    Ok(report)
+}
+
+/// One object's grasps, in index order (computed in parallel).
+fn object_grasps(
+    generator: &dyn GraspGenerator,
+    spec: &ObjectSpec,
+    opts: &GenerateOptions,
+) -> Result<Vec<Result<GraspRecord>>> {
+    let mesh = spec.load()?;
+    let prepared = generator.prepare(&Target { spec, mesh: &mesh })?;
+    Ok((0..opts.n)
+        .into_par_iter()
+        .map(|k| {
+            let seed = grasp_seed(opts.seed, &spec.id, k);
+            let mut rec = prepared.grasp(k, seed, opts)?;
+            rec.schema = Some(crate::grasp::GRASP_SCHEMA.into());
+            rec.id = format!("{}/{}/{k:04}", spec.id, generator.name());
+            rec.object = spec.id.clone();
+            rec.method = generator.name().into();
+            rec.seed = Some(seed);
+            Ok(rec)
+        })
+        .collect())
+}
+
+/// Objects with all `n` grasps of `method` already in `path`; a torn last line (an
+/// interrupted write) is cut off, and an object with some but not all of its grasps is
+/// an error (the file was not written by this run's settings).
+fn complete_objects(path: &Path, method: &str, n: usize) -> Result<BTreeSet<String>> {
+    let Ok(f) = std::fs::File::open(path) else {
+        return Ok(BTreeSet::new());
+    };
+    let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
+    let mut good = 0u64;
+    let mut reader = BufReader::new(f);
+    let mut line = String::new();
+    let mut lineno = 0;
+    loop {
+        line.clear();
+        let k = reader
+            .read_line(&mut line)
+            .map_err(|e| Error::file(path, e))?;
+        if k == 0 || !line.ends_with('\n') {
+            break;
+        }
+        lineno += 1;
+        let rec: GraspRecord = serde_json::from_str(&line).map_err(|e| {
+            Error::line(
+                path,
+                lineno,
+                format!("not a grasp record ({e}); use a new --out file"),
+            )
+        })?;
+        if rec.method != method {
+            return Err(Error::line(
+                path,
+                lineno,
+                format!(
+                    "holds grasps of method `{}`, not `{method}`; use a new --out file",
+                    rec.method
+                ),
+            ));
+        }
+        *counts.entry(rec.object).or_default() += 1;
+        good += k as u64;
+    }
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .and_then(|f| f.set_len(good))
+        .map_err(|e| Error::file(path, e))?;
+    // Failed grasps leave an object short; it counts as done (its failures were
+    // reported), unless more grasps were asked for than the file could hold.
+    for (obj, c) in &counts {
+        if *c > n {
+            return Err(Error::file(
+                path,
+                format!("holds {c} grasps of `{obj}`, more than -n {n}; use a new --out file"),
+            ));
+        }
+    }
+    Ok(counts.into_keys().collect())
+}

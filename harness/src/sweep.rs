@@ -1,0 +1,834 @@
+//! Sweeps: every cell of methods x object sets x protocols x seeds, each scored with
+//! [`pipeline::run`] into its own folder, skipped when its inputs have not changed.
+//!
+//! A cell's folder is `OUT/<method>/<objects>/<protocol>/seed-<s>/` (a shard's is its
+//! `shard-K-of-N/` subfolder). It holds the pipeline's files and `cell.json`, whose `hash`
+//! is the SHA-256 of the cell's inputs ([`CellInputs`]): the grasp file's bytes, the
+//! object set (built-in name, or the manifest's and every mesh's bytes), the protocol,
+//! the evaluation options, the seed, the shard and the graspbench version. A cell whose
+//! stored hash matches and whose `summary.json` exists is up to date; one whose hash
+//! differs is cleared and scored again. The config format is in `docs/sweeps.md`.
+
+use std::cell::OnceCell;
+use std::collections::BTreeMap;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::error::{Error, Result};
+use crate::evaluate::{Axis, EvalOptions};
+use crate::mesh::hex;
+use crate::objects::{MeshSource, ObjectSet};
+use crate::pipeline::{self, Progress, RunOptions, RunReport, RunSummary, Shard, SUMMARY_FILE};
+use crate::protocol::{self, Protocol};
+
+/// The record each cell folder keeps of its inputs.
+pub const CELL_FILE: &str = "cell.json";
+pub const CELL_SCHEMA: &str = "graspbench.sweep-cell/v1";
+/// Written at the top of the results tree by an unsharded sweep.
+pub const LEADERBOARD_FILE: &str = "leaderboard.md";
+/// The results tree when the config names none (relative to the config file).
+pub const DEFAULT_OUT: &str = "sweep-results";
+
+/// Where a value stands in the config file, for messages: `file:line: `key`: ...`.
+#[derive(Clone, Debug)]
+pub struct Origin {
+    pub line: usize,
+    pub key: String,
+}
+
+#[derive(Clone, Debug)]
+pub struct MethodSpec {
+    pub name: String,
+    /// The grasp file, resolved against the config file's folder.
+    pub grasps: PathBuf,
+    pub origin: Origin,
+}
+
+#[derive(Clone, Debug)]
+pub struct ObjectsSpec {
+    pub name: String,
+    /// `builtin:NAME`, or a manifest path resolved against the config file's folder.
+    pub source: String,
+    pub protocols: Vec<&'static Protocol>,
+    pub seeds: Vec<u64>,
+    pub origin: Origin,
+}
+
+/// A parsed and checked sweep config.
+#[derive(Clone, Debug)]
+pub struct SweepConfig {
+    pub path: PathBuf,
+    /// The results tree named by the config (or [`DEFAULT_OUT`]), resolved.
+    pub out: PathBuf,
+    pub methods: Vec<MethodSpec>,
+    pub objects: Vec<ObjectsSpec>,
+    pub eval: EvalOptions,
+}
+
+/// One cell: indices into the config's methods and object sets.
+#[derive(Clone, Copy, Debug)]
+pub struct Cell {
+    pub method: usize,
+    pub objects: usize,
+    pub protocol: &'static Protocol,
+    pub seed: u64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawConfig {
+    out: Option<toml::Spanned<String>>,
+    #[serde(default)]
+    protocols: Option<toml::Spanned<Vec<toml::Spanned<String>>>>,
+    #[serde(default)]
+    seeds: Option<toml::Spanned<Vec<toml::Spanned<u64>>>>,
+    #[serde(default)]
+    methods: Vec<toml::Spanned<RawMethod>>,
+    #[serde(default)]
+    objects: Vec<toml::Spanned<RawObjects>>,
+    #[serde(default)]
+    eval: RawEval,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMethod {
+    name: toml::Spanned<String>,
+    grasps: toml::Spanned<String>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawObjects {
+    name: toml::Spanned<String>,
+    source: toml::Spanned<String>,
+    protocols: Option<toml::Spanned<Vec<toml::Spanned<String>>>>,
+    seeds: Option<toml::Spanned<Vec<toml::Spanned<u64>>>>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawEval {
+    no_sim: Option<bool>,
+    hand_model: Option<toml::Spanned<String>>,
+    gravity_axis: Option<toml::Spanned<String>>,
+    mano_dir: Option<toml::Spanned<String>>,
+}
+
+/// 1-based line of a byte offset.
+fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].matches('\n').count() + 1
+}
+
+/// Names become folder names: letters, digits, `.`, `_`, `-`, not starting with `.`.
+fn check_name(name: &str) -> std::result::Result<(), String> {
+    let ok = !name.is_empty()
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-'));
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "name `{name}` must be letters, digits, `.`, `_` or `-` (not starting with `.`): it names a folder"
+        ))
+    }
+}
+
+impl SweepConfig {
+    /// Reads and checks a sweep config; every error names the file, the line and the key.
+    pub fn load(path: &Path) -> Result<SweepConfig> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Error::file(path, format!("cannot read the sweep config: {e}")))?;
+        let at = |span: Range<usize>, key: &str, message: String| {
+            Error::line(
+                path,
+                line_of(&text, span.start),
+                format!("`{key}`: {message}"),
+            )
+        };
+        let raw: RawConfig = toml::from_str(&text).map_err(|e| {
+            let message = e.message().trim().to_string();
+            match e.span() {
+                Some(span) => {
+                    let key = text[span.clone()].trim();
+                    let key = if key.is_empty() || key.contains('\n') || key.len() > 60 {
+                        String::new()
+                    } else {
+                        format!("`{key}`: ")
+                    };
+                    Error::line(path, line_of(&text, span.start), format!("{key}{message}"))
+                }
+                None => Error::file(path, message),
+            }
+        })?;
+        let base = path.parent().unwrap_or(Path::new("")).to_path_buf();
+        let resolve = |p: &str| -> PathBuf {
+            if p.is_empty() {
+                base.clone()
+            } else {
+                base.join(p)
+            }
+        };
+
+        let protocols_of = |list: &toml::Spanned<Vec<toml::Spanned<String>>>,
+                            key: &str|
+         -> Result<Vec<&'static Protocol>> {
+            if list.get_ref().is_empty() {
+                return Err(at(list.span(), key, "lists no protocol".into()));
+            }
+            let mut out: Vec<&'static Protocol> = vec![];
+            for (i, p) in list.get_ref().iter().enumerate() {
+                let key = format!("{key}[{i}]");
+                let proto = protocol::by_name(p.get_ref())
+                    .map_err(|e| at(p.span(), &key, e.to_string()))?;
+                if out.iter().any(|q| q.name == proto.name) {
+                    return Err(at(
+                        p.span(),
+                        &key,
+                        format!("protocol `{}` is listed twice", proto.name),
+                    ));
+                }
+                out.push(proto);
+            }
+            Ok(out)
+        };
+        let seeds_of =
+            |list: &toml::Spanned<Vec<toml::Spanned<u64>>>, key: &str| -> Result<Vec<u64>> {
+                if list.get_ref().is_empty() {
+                    return Err(at(
+                        list.span(),
+                        key,
+                        "lists no seed (leave `seeds` out for seed 0)".into(),
+                    ));
+                }
+                let mut out = vec![];
+                for (i, s) in list.get_ref().iter().enumerate() {
+                    if out.contains(s.get_ref()) {
+                        return Err(at(
+                            s.span(),
+                            &format!("{key}[{i}]"),
+                            format!("seed {} is listed twice", s.get_ref()),
+                        ));
+                    }
+                    out.push(*s.get_ref());
+                }
+                Ok(out)
+            };
+
+        let default_protocols = raw
+            .protocols
+            .as_ref()
+            .map(|l| protocols_of(l, "protocols"))
+            .transpose()?;
+        let default_seeds = raw
+            .seeds
+            .as_ref()
+            .map(|l| seeds_of(l, "seeds"))
+            .transpose()?;
+
+        if raw.methods.is_empty() {
+            return Err(Error::file(
+                path,
+                "`methods`: no `[[methods]]` table (each names a grasp file)",
+            ));
+        }
+        let mut methods: Vec<MethodSpec> = vec![];
+        for (i, m) in raw.methods.iter().enumerate() {
+            let m = m.get_ref();
+            let key = format!("methods[{i}].name");
+            check_name(m.name.get_ref()).map_err(|e| at(m.name.span(), &key, e))?;
+            if methods.iter().any(|o| &o.name == m.name.get_ref()) {
+                return Err(at(
+                    m.name.span(),
+                    &key,
+                    format!("method `{}` is listed twice", m.name.get_ref()),
+                ));
+            }
+            if m.grasps.get_ref().is_empty() {
+                return Err(at(
+                    m.grasps.span(),
+                    &format!("methods[{i}].grasps"),
+                    "empty path".into(),
+                ));
+            }
+            methods.push(MethodSpec {
+                name: m.name.get_ref().clone(),
+                grasps: resolve(m.grasps.get_ref()),
+                origin: Origin {
+                    line: line_of(&text, m.grasps.span().start),
+                    key: format!("methods[{i}].grasps"),
+                },
+            });
+        }
+
+        if raw.objects.is_empty() {
+            return Err(Error::file(
+                path,
+                "`objects`: no `[[objects]]` table (each names an object set)",
+            ));
+        }
+        let mut objects: Vec<ObjectsSpec> = vec![];
+        for (i, o) in raw.objects.iter().enumerate() {
+            let span = o.span();
+            let o = o.get_ref();
+            let key = format!("objects[{i}].name");
+            check_name(o.name.get_ref()).map_err(|e| at(o.name.span(), &key, e))?;
+            if objects.iter().any(|p| &p.name == o.name.get_ref()) {
+                return Err(at(
+                    o.name.span(),
+                    &key,
+                    format!("object set `{}` is listed twice", o.name.get_ref()),
+                ));
+            }
+            let source = o.source.get_ref();
+            let source = if source.starts_with("builtin:") {
+                // Checked here: a built-in name cannot get better by waiting.
+                ObjectSet::open(source).map_err(|e| {
+                    at(
+                        o.source.span(),
+                        &format!("objects[{i}].source"),
+                        e.to_string(),
+                    )
+                })?;
+                source.clone()
+            } else if source.is_empty() {
+                return Err(at(
+                    o.source.span(),
+                    &format!("objects[{i}].source"),
+                    "empty path".into(),
+                ));
+            } else {
+                resolve(source).display().to_string()
+            };
+            let protocols = match &o.protocols {
+                Some(l) => protocols_of(l, &format!("objects[{i}].protocols"))?,
+                None => default_protocols.clone().ok_or_else(|| {
+                    at(
+                        span.clone(),
+                        &format!("objects[{i}]"),
+                        "no `protocols`, here or at the top of the file".into(),
+                    )
+                })?,
+            };
+            let seeds = match &o.seeds {
+                Some(l) => seeds_of(l, &format!("objects[{i}].seeds"))?,
+                None => default_seeds.clone().unwrap_or_else(|| vec![0]),
+            };
+            objects.push(ObjectsSpec {
+                name: o.name.get_ref().clone(),
+                source,
+                protocols,
+                seeds,
+                origin: Origin {
+                    line: line_of(&text, o.source.span().start),
+                    key: format!("objects[{i}].source"),
+                },
+            });
+        }
+
+        let mut eval = EvalOptions {
+            simulate: !raw.eval.no_sim.unwrap_or(false),
+            ..EvalOptions::default()
+        };
+        if let Some(g) = &raw.eval.gravity_axis {
+            eval.gravity_axis =
+                Axis::parse(g.get_ref()).map_err(|e| at(g.span(), "eval.gravity_axis", e))?;
+        }
+        if let Some(h) = &raw.eval.hand_model {
+            crate::hand::hand_model(h.get_ref())
+                .map_err(|e| at(h.span(), "eval.hand_model", e.to_string()))?;
+            eval.hand_model = Some(h.get_ref().clone());
+        }
+        eval.mano_dir = match &raw.eval.mano_dir {
+            Some(d) => Some(resolve(d.get_ref())),
+            None => std::env::var_os("GRASPBENCH_MANO_DIR").map(PathBuf::from),
+        };
+
+        let out = match &raw.out {
+            Some(o) if o.get_ref().is_empty() => {
+                return Err(at(o.span(), "out", "empty path".into()))
+            }
+            Some(o) => resolve(o.get_ref()),
+            None => resolve(DEFAULT_OUT),
+        };
+        Ok(SweepConfig {
+            path: path.to_path_buf(),
+            out,
+            methods,
+            objects,
+            eval,
+        })
+    }
+
+    /// Every cell, methods outermost, then object sets, protocols and seeds in config order.
+    pub fn cells(&self) -> Vec<Cell> {
+        let mut cells = vec![];
+        for method in 0..self.methods.len() {
+            for (objects, o) in self.objects.iter().enumerate() {
+                for &protocol in &o.protocols {
+                    for &seed in &o.seeds {
+                        cells.push(Cell {
+                            method,
+                            objects,
+                            protocol,
+                            seed,
+                        });
+                    }
+                }
+            }
+        }
+        cells
+    }
+
+    /// `method/objects/protocol/seed-s`, the cell's folder under the results tree.
+    pub fn cell_name(&self, cell: &Cell) -> String {
+        format!(
+            "{}/{}/{}/seed-{}",
+            self.methods[cell.method].name,
+            self.objects[cell.objects].name,
+            cell.protocol.name,
+            cell.seed
+        )
+    }
+
+    /// The folder of a cell, or of one shard of it.
+    pub fn cell_dir(&self, out: &Path, cell: &Cell, shard: Option<Shard>) -> PathBuf {
+        let dir = out
+            .join(&self.methods[cell.method].name)
+            .join(&self.objects[cell.objects].name)
+            .join(cell.protocol.name)
+            .join(format!("seed-{}", cell.seed));
+        match shard {
+            Some(s) => dir.join(shard_folder(s)),
+            None => dir,
+        }
+    }
+
+    fn at(&self, origin: &Origin, message: impl std::fmt::Display) -> Error {
+        Error::line(
+            &self.path,
+            origin.line,
+            format!("`{}`: {message}", origin.key),
+        )
+    }
+}
+
+/// `shard-K-of-N`.
+pub fn shard_folder(s: Shard) -> String {
+    format!("shard-{}-of-{}", s.index, s.count)
+}
+
+fn parse_shard_folder(name: &str) -> Option<Shard> {
+    let rest = name.strip_prefix("shard-")?;
+    let (k, n) = rest.split_once("-of-")?;
+    let (index, count) = (k.parse().ok()?, n.parse().ok()?);
+    (index >= 1 && index <= count).then_some(Shard { index, count })
+}
+
+/// What a cell's result depends on; `cell.json`'s `hash` is the SHA-256 of its JSON.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CellInputs {
+    pub version: String,
+    pub grasps_sha256: String,
+    pub objects: serde_json::Value,
+    pub protocol: String,
+    pub eval: serde_json::Value,
+    pub seed: u64,
+    /// `K/N` for one share of the grasps.
+    pub shard: Option<String>,
+}
+
+impl CellInputs {
+    pub fn hash(&self) -> String {
+        hex(&Sha256::digest(
+            serde_json::to_vec(self).expect("inputs serialise"),
+        ))
+    }
+}
+
+/// `cell.json`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct CellRecord {
+    pub schema: String,
+    pub method: String,
+    pub objects: String,
+    pub protocol: String,
+    pub seed: u64,
+    pub hash: String,
+    /// False while the cell is being scored: a rerun with the same hash resumes it.
+    pub complete: bool,
+    pub inputs: CellInputs,
+}
+
+/// How a cell ended.
+#[derive(Debug)]
+pub enum CellOutcome {
+    /// Nothing done: the stored hash matches and the summary is there.
+    UpToDate(Box<RunSummary>),
+    /// Scored (or resumed, see `n_resumed`).
+    Ran(RunReport),
+    /// Joined from a complete set of `shard-K-of-N/` folders of the same inputs.
+    Merged(RunReport),
+}
+
+impl CellOutcome {
+    pub fn summary(&self) -> &RunSummary {
+        match self {
+            CellOutcome::UpToDate(s) => s,
+            CellOutcome::Ran(r) | CellOutcome::Merged(r) => &r.summary,
+        }
+    }
+}
+
+/// A sweep in progress: the config, and its inputs hashed once each.
+pub struct Sweep {
+    pub config: SweepConfig,
+    grasps: Vec<OnceCell<std::result::Result<String, String>>>,
+    objects: Vec<OnceCell<std::result::Result<(ObjectSet, serde_json::Value), String>>>,
+}
+
+fn sha256_file(path: &Path) -> std::io::Result<String> {
+    use std::io::Read;
+    let mut f = std::fs::File::open(path)?;
+    let mut h = Sha256::new();
+    let mut buf = vec![0u8; 1 << 16];
+    loop {
+        let n = f.read(&mut buf)?;
+        if n == 0 {
+            break;
+        }
+        h.update(&buf[..n]);
+    }
+    Ok(hex(&h.finalize()))
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
+    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+}
+
+/// Reads a results folder's `summary.json`.
+pub fn read_summary(dir: &Path) -> Result<RunSummary> {
+    let p = dir.join(SUMMARY_FILE);
+    let text = std::fs::read_to_string(&p).map_err(|e| Error::file(&p, e))?;
+    serde_json::from_str(&text).map_err(|e| Error::file(&p, format!("unreadable summary: {e}")))
+}
+
+impl Sweep {
+    pub fn new(config: SweepConfig) -> Sweep {
+        Sweep {
+            grasps: config.methods.iter().map(|_| OnceCell::new()).collect(),
+            objects: config.objects.iter().map(|_| OnceCell::new()).collect(),
+            config,
+        }
+    }
+
+    fn grasps_sha256(&self, method: usize) -> Result<String> {
+        let m = &self.config.methods[method];
+        self.grasps[method]
+            .get_or_init(|| {
+                sha256_file(&m.grasps).map_err(|e| {
+                    self.config
+                        .at(
+                            &m.origin,
+                            format!("cannot read the grasp file {}: {e}", m.grasps.display()),
+                        )
+                        .to_string()
+                })
+            })
+            .clone()
+            .map_err(Error::input)
+    }
+
+    /// The object set and what of it goes into the hash: the built-in name, or the
+    /// manifest's bytes and each mesh's (`null` for a mesh that is missing: its grasps
+    /// fail, and adding it later reruns the cell).
+    fn object_set(&self, index: usize) -> Result<&(ObjectSet, serde_json::Value)> {
+        let o = &self.config.objects[index];
+        self.objects[index]
+            .get_or_init(|| {
+                let fail = |m: String| self.config.at(&o.origin, m).to_string();
+                let set = ObjectSet::open(&o.source).map_err(|e| fail(e.to_string()))?;
+                if o.source.starts_with("builtin:") {
+                    return Ok((set, serde_json::json!({ "builtin": o.source })));
+                }
+                let manifest = sha256_file(Path::new(&o.source))
+                    .map_err(|e| fail(format!("cannot read {}: {e}", o.source)))?;
+                let meshes: Vec<serde_json::Value> = set
+                    .objects
+                    .iter()
+                    .map(|spec| match &spec.source {
+                        MeshSource::File { path, scale } => serde_json::json!({
+                            "id": spec.id,
+                            "scale": scale,
+                            "sha256": sha256_file(path).ok(),
+                        }),
+                        _ => serde_json::json!({ "id": spec.id }),
+                    })
+                    .collect();
+                Ok((
+                    set,
+                    serde_json::json!({ "manifest_sha256": manifest, "meshes": meshes }),
+                ))
+            })
+            .as_ref()
+            .map_err(|e| Error::input(e.clone()))
+    }
+
+    /// The inputs of a cell (or of one shard of it).
+    pub fn inputs(&self, cell: &Cell, shard: Option<Shard>) -> Result<CellInputs> {
+        let grasps_sha256 = self.grasps_sha256(cell.method)?;
+        let (_, objects) = self.object_set(cell.objects)?;
+        let e = &self.config.eval;
+        Ok(CellInputs {
+            version: crate::VERSION.into(),
+            grasps_sha256,
+            objects: objects.clone(),
+            protocol: cell.protocol.name.into(),
+            eval: serde_json::json!({
+                "simulate": e.simulate,
+                "gravity_axis": e.gravity_axis.name(),
+                "hand_model": e.hand_model,
+                "mano_dir": e.mano_dir,
+                "decomposition": e.decomposition_for(cell.protocol),
+            }),
+            seed: cell.seed,
+            shard: shard.map(|s| s.to_string()),
+        })
+    }
+
+    /// Scores one cell into `out` (or skips it, or merges its finished shards).
+    /// `run.shard` picks one share of the grasps, into the cell's `shard-K-of-N/`.
+    /// `force` scores it again even when up to date.
+    pub fn run_cell(
+        &self,
+        out: &Path,
+        cell: &Cell,
+        run: &RunOptions,
+        force: bool,
+        progress: &dyn Progress,
+    ) -> Result<CellOutcome> {
+        let inputs = self.inputs(cell, run.shard)?;
+        let hash = inputs.hash();
+        let dir = self.config.cell_dir(out, cell, run.shard);
+        let cell_file = dir.join(CELL_FILE);
+        let stored: Option<CellRecord> = read_json(&cell_file);
+        let same = stored.as_ref().is_some_and(|s| s.hash == hash);
+        if same && !force && stored.as_ref().is_some_and(|s| s.complete) {
+            if let Ok(summary) = read_summary(&dir) {
+                return Ok(CellOutcome::UpToDate(Box::new(summary)));
+            }
+        }
+        if !same || force {
+            clear(&dir, stored.is_some(), run.shard.is_none())?;
+        }
+        let mut record = CellRecord {
+            schema: CELL_SCHEMA.into(),
+            method: self.config.methods[cell.method].name.clone(),
+            objects: self.config.objects[cell.objects].name.clone(),
+            protocol: cell.protocol.name.into(),
+            seed: cell.seed,
+            hash,
+            complete: false,
+            inputs,
+        };
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| Error::file(&dir, format!("cannot create the cell folder: {e}")))?;
+        write_record(&cell_file, &record)?;
+
+        let outcome = match self.finished_shards(&dir, cell, run.shard)? {
+            Some(shards) => CellOutcome::Merged(pipeline::merge(&shards, &dir)?),
+            None => {
+                let (objects, _) = self.object_set(cell.objects)?;
+                CellOutcome::Ran(pipeline::run(
+                    objects,
+                    &self.config.methods[cell.method].grasps,
+                    &dir,
+                    cell.protocol,
+                    self.config.eval.clone(),
+                    run,
+                    progress,
+                )?)
+            }
+        };
+        record.complete = true;
+        write_record(&cell_file, &record)?;
+        Ok(outcome)
+    }
+
+    /// For an unsharded cell: a complete set of finished shard folders (1..N of one N)
+    /// whose inputs are this cell's, if there is one.
+    fn finished_shards(
+        &self,
+        dir: &Path,
+        cell: &Cell,
+        shard: Option<Shard>,
+    ) -> Result<Option<Vec<PathBuf>>> {
+        if shard.is_some() {
+            return Ok(None);
+        }
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return Ok(None);
+        };
+        let mut by_count: BTreeMap<u32, BTreeMap<u32, PathBuf>> = BTreeMap::new();
+        for e in entries.flatten() {
+            let name = e.file_name();
+            let Some(s) = name.to_str().and_then(parse_shard_folder) else {
+                continue;
+            };
+            let path = e.path();
+            let finished = read_json::<CellRecord>(&path.join(CELL_FILE)).is_some_and(|r| {
+                r.complete
+                    && r.hash
+                        == self
+                            .inputs(cell, Some(s))
+                            .map(|i| i.hash())
+                            .unwrap_or_default()
+            }) && path.join(SUMMARY_FILE).exists();
+            if finished {
+                by_count.entry(s.count).or_default().insert(s.index, path);
+            }
+        }
+        Ok(by_count
+            .into_iter()
+            .find(|(n, shards)| shards.len() == *n as usize)
+            .map(|(_, shards)| shards.into_values().collect()))
+    }
+}
+
+fn write_record(path: &Path, record: &CellRecord) -> Result<()> {
+    pipeline::write_atomic(
+        path,
+        &serde_json::to_vec_pretty(record).expect("record serialises"),
+    )
+}
+
+/// Empties a cell folder before it is scored again. An unsharded cell keeps its
+/// `shard-K-of-N/` subfolders (each checks its own hash). A folder with files but no
+/// `cell.json` was not written by a sweep and is left alone.
+fn clear(dir: &Path, ours: bool, keep_shards: bool) -> Result<()> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    let entries: Vec<_> = entries
+        .flatten()
+        .filter(|e| {
+            !(keep_shards
+                && e.file_name()
+                    .to_str()
+                    .and_then(parse_shard_folder)
+                    .is_some())
+        })
+        .collect();
+    if entries.is_empty() {
+        return Ok(());
+    }
+    if !ours {
+        return Err(Error::file(
+            dir,
+            format!("holds files but no {CELL_FILE}, so not a sweep's results; move them away or delete them"),
+        ));
+    }
+    for e in entries {
+        let p = e.path();
+        let r = if e.file_type().is_ok_and(|t| t.is_dir()) {
+            std::fs::remove_dir_all(&p)
+        } else {
+            std::fs::remove_file(&p)
+        };
+        r.map_err(|e| Error::file(&p, format!("cannot clear the stale cell: {e}")))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load(text: &str) -> Result<SweepConfig> {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("sweep.toml");
+        std::fs::write(&path, text).unwrap();
+        SweepConfig::load(&path)
+    }
+
+    const GOOD: &str = r#"
+out = "res"
+[[methods]]
+name = "a"
+grasps = "a.jsonl"
+[[methods]]
+name = "b"
+grasps = "b.jsonl"
+[[objects]]
+name = "prim"
+source = "builtin:primitives"
+protocols = ["strict", "grasptta"]
+seeds = [0, 1]
+[eval]
+no_sim = true
+"#;
+
+    #[test]
+    fn cells_are_the_product() {
+        let c = load(GOOD).unwrap();
+        let cells = c.cells();
+        assert_eq!(cells.len(), 2 * 2 * 2);
+        assert_eq!(c.cell_name(&cells[0]), "a/prim/strict/seed-0");
+        assert_eq!(c.cell_name(&cells[7]), "b/prim/grasptta/seed-1");
+        assert!(!c.eval.simulate);
+        assert!(c.out.ends_with("res"));
+    }
+
+    #[test]
+    fn errors_name_line_and_key() {
+        let e = load(&GOOD.replace("\"grasptta\"", "\"nope\""))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("sweep.toml:12:")
+                && e.contains("`objects[0].protocols[1]`")
+                && e.contains("unknown protocol `nope`"),
+            "{e}"
+        );
+        let e = load(&GOOD.replace("no_sim", "nosim"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("sweep.toml:15:") && e.contains("nosim"), "{e}");
+        let e = load(&GOOD.replace("name = \"b\"", "name = \"a\""))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(":7:") && e.contains("`methods[1].name`"), "{e}");
+        let e = load(&GOOD.replace("name = \"prim\"", "name = \"../x\""))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`objects[0].name`"), "{e}");
+    }
+
+    #[test]
+    fn top_level_protocols_and_default_seed() {
+        let text = "protocols = [\"grasptta\"]\n[[methods]]\nname = \"a\"\ngrasps = \"a.jsonl\"\n[[objects]]\nname = \"p\"\nsource = \"builtin:primitives\"\n";
+        let c = load(text).unwrap();
+        assert_eq!(c.objects[0].protocols[0].name, "grasptta");
+        assert_eq!(c.objects[0].seeds, vec![0]);
+        assert!(c.out.ends_with(DEFAULT_OUT));
+        let e = load(&text.replace("protocols = [\"grasptta\"]\n", ""))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`objects[0]`") && e.contains("no `protocols`"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn shard_folders_round_trip() {
+        let s = Shard { index: 2, count: 8 };
+        assert_eq!(parse_shard_folder(&shard_folder(s)), Some(s));
+        assert_eq!(parse_shard_folder("shard-9-of-8"), None);
+    }
+}

@@ -1,0 +1,207 @@
+//! Tables of results in several formats, hyperfine-style: one [`Table`] model built
+//! from summaries, one [`Exporter`] per format, each in its own module.
+
+mod csv;
+mod json;
+mod latex;
+mod markdown;
+
+use std::collections::BTreeSet;
+
+use anyhow::{bail, Result};
+use harness::pipeline::RunSummary;
+use harness::summary::Stats;
+use serde::Serialize;
+
+use crate::columns::{Better, Column, COLUMNS};
+use crate::load::Results;
+
+pub use self::csv::Csv;
+pub use self::json::Json;
+pub use self::latex::Latex;
+pub use self::markdown::Markdown;
+
+/// One protocol's table: a row per (object set, method), a cell per figure.
+#[derive(Clone, Debug, Serialize)]
+pub struct Table {
+    pub protocol: String,
+    /// graspbench versions that produced the rows (one, unless results are mixed).
+    pub versions: Vec<String>,
+    #[serde(serialize_with = "column_keys")]
+    pub columns: Vec<&'static Column>,
+    pub rows: Vec<Row>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    pub object_set: String,
+    pub method: String,
+    /// Grasps scored.
+    pub n: usize,
+    /// Grasps that could not be scored.
+    pub n_failed: usize,
+    /// One per column; `None` where the run has no such figure.
+    pub cells: Vec<Option<Stats>>,
+    /// Per column: the best mean of its object set (only when the set has two or more rows).
+    pub best: Vec<bool>,
+}
+
+fn column_keys<S: serde::Serializer>(c: &[&'static Column], s: S) -> Result<S::Ok, S::Error> {
+    s.collect_seq(c.iter().map(|c| c.key))
+}
+
+impl Table {
+    /// The caption every format prints: protocol, statistic, version.
+    pub fn caption(&self) -> String {
+        format!(
+            "Protocol `{}` (graspbench {}): mean over grasps; n = grasps scored, failed = grasps that could not be.",
+            self.protocol,
+            self.versions.join(", ")
+        )
+    }
+
+    /// Whether rows come from more than one object set (then tables show the set).
+    pub fn many_sets(&self) -> bool {
+        self.rows
+            .iter()
+            .map(|r| &r.object_set)
+            .collect::<BTreeSet<_>>()
+            .len()
+            > 1
+    }
+}
+
+/// A cell's mean, formatted with the column's decimals; `-` when absent.
+pub fn mean_text(cell: &Option<Stats>, column: &Column) -> String {
+    cell.as_ref()
+        .and_then(|s| s.mean)
+        .map(|v| format!("{v:.*}", column.decimals))
+        .unwrap_or_else(|| "-".into())
+}
+
+/// Tables of runs given with their object-set names, one per protocol in the order
+/// first seen; rows in the order given, methods by name within a run.
+pub fn tables(runs: &[(&str, &RunSummary)]) -> Vec<Table> {
+    let mut out: Vec<Table> = Vec::new();
+    for (set, s) in runs {
+        let protocol = s
+            .protocol
+            .get("name")
+            .and_then(|v| v.as_str())
+            .unwrap_or("?")
+            .to_string();
+        let t = match out.iter().position(|t| t.protocol == protocol) {
+            Some(i) => &mut out[i],
+            None => {
+                out.push(Table {
+                    protocol,
+                    versions: vec![],
+                    columns: vec![],
+                    rows: vec![],
+                });
+                out.last_mut().unwrap()
+            }
+        };
+        if !t.versions.contains(&s.version) {
+            t.versions.push(s.version.clone());
+        }
+        for (name, m) in &s.methods {
+            t.rows.push(Row {
+                object_set: set.to_string(),
+                method: name.clone(),
+                n: m.n_grasps - m.n_failed,
+                n_failed: m.n_failed,
+                // Filled below, once the table's columns are known.
+                cells: COLUMNS
+                    .iter()
+                    .map(|c| m.figures.get(c.key).cloned())
+                    .collect(),
+                best: vec![],
+            });
+        }
+    }
+    for t in &mut out {
+        let keep: Vec<usize> = (0..COLUMNS.len())
+            .filter(|&i| t.rows.iter().any(|r| r.cells[i].is_some()))
+            .collect();
+        t.columns = keep.iter().map(|&i| &COLUMNS[i]).collect();
+        for r in &mut t.rows {
+            r.cells = keep.iter().map(|&i| r.cells[i].take()).collect();
+        }
+        mark_best(t);
+    }
+    out
+}
+
+/// Tables of loaded results folders, the object set named as the run recorded it.
+pub fn tables_of(results: &[Results]) -> Vec<Table> {
+    let runs: Vec<(&str, &RunSummary)> = results
+        .iter()
+        .map(|r| (object_set(&r.summary), &r.summary))
+        .collect();
+    tables(&runs)
+}
+
+/// The object set a run scored, as recorded in its summary.
+pub fn object_set(s: &RunSummary) -> &str {
+    s.inputs
+        .get("object_set")
+        .and_then(|v| v.as_str())
+        .unwrap_or("?")
+}
+
+fn mark_best(t: &mut Table) {
+    let n_cols = t.columns.len();
+    for r in &mut t.rows {
+        r.best = vec![false; n_cols];
+    }
+    let sets: Vec<String> = t.rows.iter().map(|r| r.object_set.clone()).collect();
+    for set in sets.iter().collect::<BTreeSet<_>>() {
+        let group: Vec<usize> = (0..t.rows.len()).filter(|&i| &sets[i] == set).collect();
+        if group.len() < 2 {
+            continue;
+        }
+        for (c, col) in t.columns.iter().enumerate() {
+            let mean = |i: usize| t.rows[i].cells[c].as_ref().and_then(|s| s.mean);
+            let best = group
+                .iter()
+                .filter_map(|&i| mean(i))
+                .fold(None, |b: Option<f64>, v| {
+                    Some(match (b, col.better) {
+                        (None, _) => v,
+                        (Some(b), Better::Lower) => b.min(v),
+                        (Some(b), Better::Higher) => b.max(v),
+                    })
+                });
+            // Ties at the printed precision are all best.
+            let text = |v: f64| format!("{v:.*}", col.decimals);
+            let winners: Vec<usize> = match best {
+                Some(b) => group
+                    .iter()
+                    .copied()
+                    .filter(|&i| mean(i).is_some_and(|v| text(v) == text(b)))
+                    .collect(),
+                None => vec![],
+            };
+            for i in winners {
+                t.rows[i].best[c] = true;
+            }
+        }
+    }
+}
+
+/// Writes tables in one format.
+pub trait Exporter {
+    fn export(&self, tables: &[Table]) -> String;
+}
+
+/// The exporter for a format name (`md`, `latex`, `csv`, `json`).
+pub fn exporter(format: &str) -> Result<Box<dyn Exporter>> {
+    Ok(match format {
+        "md" | "markdown" => Box::new(Markdown),
+        "latex" | "tex" => Box::new(Latex),
+        "csv" => Box::new(Csv),
+        "json" => Box::new(Json),
+        other => bail!("unknown report format `{other}`: use md, latex, csv, json or html"),
+    })
+}

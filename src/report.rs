@@ -1,0 +1,61 @@
+//! `graspbench report`: tables (and, in HTML, plots) from results folders.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+#[derive(Args)]
+pub struct ReportArgs {
+    /// Results folders written by `graspbench eval` (any protocols and object sets).
+    #[arg(required = true)]
+    results: Vec<PathBuf>,
+    /// md, latex, csv, json or html (default: from --out's extension, else md).
+    #[arg(long)]
+    format: Option<String>,
+    /// Output file (default: standard output; html needs a file).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+pub fn run(a: ReportArgs) -> Result<i32> {
+    let format = match (&a.format, &a.out) {
+        (Some(f), _) => f.clone(),
+        (None, Some(out)) => format_of(out),
+        (None, None) => "md".into(),
+    };
+    let results = a
+        .results
+        .iter()
+        .map(|p| reports::load::load(p))
+        .collect::<Result<Vec<_>>>()?;
+    let text = if format == "html" {
+        reports::html::report(&results)?
+    } else {
+        let tables = reports::export::tables_of(&results);
+        reports::export::exporter(&format)?.export(&tables)
+    };
+    match &a.out {
+        Some(out) => {
+            std::fs::write(out, text)
+                .with_context(|| format!("{}: cannot write", out.display()))?;
+            eprintln!(
+                "{format} report of {} results folders: {}",
+                results.len(),
+                out.display()
+            );
+        }
+        None => print!("{text}"),
+    }
+    Ok(0)
+}
+
+/// The format a file name asks for.
+fn format_of(out: &Path) -> String {
+    match out.extension().and_then(|e| e.to_str()).unwrap_or("") {
+        "tex" => "latex".into(),
+        "htm" | "html" => "html".into(),
+        "markdown" | "md" | "" => "md".into(),
+        other => other.to_string(),
+    }
+}

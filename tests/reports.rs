@@ -1,0 +1,364 @@
+//! From results to tables, plots, merged shards and regression verdicts, as a user runs
+//! them: every check reads what the command wrote and compares it with a value derived
+//! from the per-grasp results independently.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn graspbench(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_graspbench"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+fn ok(o: &Output) -> String {
+    let t = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(o.status.success(), "{t}");
+    t
+}
+
+fn p(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+/// Per method, the mean of a grasps.csv column over rows that have it.
+fn csv_means(path: &Path, column: &str) -> Vec<(String, f64)> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let h = r.headers().unwrap().clone();
+    let (mi, ci) = (
+        h.iter().position(|c| c == "method").unwrap(),
+        h.iter().position(|c| c == column).unwrap(),
+    );
+    let mut acc: std::collections::BTreeMap<String, (f64, usize)> = Default::default();
+    for rec in r.records() {
+        let rec = rec.unwrap();
+        if let Ok(v) = rec[ci].parse::<f64>() {
+            let e = acc.entry(rec[mi].to_string()).or_default();
+            e.0 += v;
+            e.1 += 1;
+        }
+    }
+    acc.into_iter()
+        .map(|(m, (s, n))| (m, s / n as f64))
+        .collect()
+}
+
+#[test]
+fn demo_results_in_every_format() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = dir.path().join("demo");
+    ok(&graspbench(&["demo", "--out", p(&demo)]));
+    let strict = demo.join("strict");
+    let legacy = demo.join("grasptta");
+    let report = |format: &str| -> String {
+        let out = dir.path().join(format!("report.{format}"));
+        ok(&graspbench(&[
+            "report",
+            p(&strict),
+            p(&legacy),
+            "--format",
+            format,
+            "--out",
+            p(&out),
+        ]));
+        std::fs::read_to_string(out).unwrap()
+    };
+
+    // CSV: one row per protocol and method; its means are the per-grasp means.
+    let csv_text = report("csv");
+    let mut rows = csv::Reader::from_reader(csv_text.as_bytes());
+    let h = rows.headers().unwrap().clone();
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let rows: Vec<csv::StringRecord> = rows.records().map(|r| r.unwrap()).collect();
+    assert_eq!(rows.len(), 8, "{csv_text}");
+    for (folder, protocol) in [(&strict, "strict"), (&legacy, "grasptta")] {
+        for key in ["max_depth_cm", "volume_cm3", "displacement_cm"] {
+            for (method, mean) in csv_means(&folder.join("grasps.csv"), key) {
+                let row = rows
+                    .iter()
+                    .find(|r| &r[col("protocol")] == protocol && r[col("method")] == method)
+                    .unwrap();
+                let v: f64 = row[col(key)].parse().unwrap();
+                assert!(
+                    (v - mean).abs() <= 1e-9 * mean.abs().max(1.0),
+                    "{protocol} {method} {key}: {v} vs {mean}"
+                );
+            }
+        }
+        assert!(rows
+            .iter()
+            .all(|r| &r[col("graspbench_version")] == env!("CARGO_PKG_VERSION")));
+    }
+
+    // Markdown: a table per protocol, caption with protocol and version, units and
+    // arrows in the header, the best wrap/deep/touch/miss mean in bold.
+    let md = report("md");
+    for protocol in ["strict", "grasptta"] {
+        assert!(
+            md.contains(&format!(
+                "Protocol `{protocol}` (graspbench {})",
+                env!("CARGO_PKG_VERSION")
+            )),
+            "{md}"
+        );
+    }
+    assert!(
+        md.contains("max depth (cm) ↓") && md.contains("contact ratio ↑"),
+        "{md}"
+    );
+    // touch and miss have zero depth under strict: the lowest, in bold.
+    let touch = md.lines().find(|l| l.starts_with("| touch |")).unwrap();
+    assert!(touch.contains("**0.000**"), "{touch}");
+
+    // LaTeX: booktabs, bold best, protocol in the caption, unit typeset.
+    let tex = report("latex");
+    for needle in [
+        "\\toprule",
+        "\\midrule",
+        "\\bottomrule",
+        "\\textbf{",
+        "\\texttt{strict}",
+        "cm$^3$",
+        "$\\downarrow$",
+    ] {
+        assert!(tex.contains(needle), "{needle} missing:\n{tex}");
+    }
+    assert_eq!(tex.matches("\\begin{table}").count(), 2);
+
+    // JSON: the same cells as the summaries.
+    let json: serde_json::Value = serde_json::from_str(&report("json")).unwrap();
+    assert_eq!(json["schema"], "graspbench.report/v1");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(strict.join("summary.json")).unwrap())
+            .unwrap();
+    let t = &json["tables"][0];
+    assert_eq!(t["protocol"], "strict");
+    let i = t["columns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|c| c == "max_depth_cm")
+        .unwrap();
+    let wrap = t["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["method"] == "wrap")
+        .unwrap();
+    assert_eq!(
+        wrap["cells"][i],
+        summary["methods"]["wrap"]["figures"]["max_depth_cm"]
+    );
+
+    // HTML: one self-contained file with tables, inline plots and the parameters.
+    let html = report("html");
+    assert!(
+        html.matches("<table>").count() == 2 && html.contains("<svg"),
+        "no tables or plots"
+    );
+    assert!(html.contains("data:image/png;base64,"), "no contact map");
+    assert!(
+        html.contains("winding") || html.contains("WindingNumber"),
+        "no protocol parameters"
+    );
+    for external in ["<script src", "<link ", "src=\"http", "href=\"http"] {
+        assert!(!html.contains(external), "references {external}");
+    }
+}
+
+#[test]
+fn shards_merge_into_the_bytes_of_one_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = dir.path().join("demo");
+    let grasps = demo.join("grasps.jsonl");
+    // The demo's grasps, plus a line that is not a grasp: it has a shard too.
+    std::fs::create_dir_all(&demo).unwrap();
+    let records =
+        harness::demo::write_demo_grasps(&harness::objects::ObjectSet::primitives(), &demo)
+            .unwrap();
+    assert_eq!(records, grasps);
+    let mut text = std::fs::read_to_string(&grasps).unwrap();
+    text.push_str("{\"schema\": \"graspbench.grasp/v1\", truncated\n");
+    std::fs::write(&grasps, text).unwrap();
+    let eval = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "eval",
+            "--objects",
+            "builtin:primitives",
+            "--grasps",
+            p(&grasps),
+            "--protocol",
+            "strict",
+            "--no-sim",
+            "--out",
+            p(out),
+        ];
+        args.extend_from_slice(extra);
+        graspbench(&args)
+    };
+    let whole = dir.path().join("whole");
+    eval(&whole, &["--threads", "2"]);
+    let shards: Vec<_> = (1..=3)
+        .map(|k| dir.path().join(format!("shard{k}")))
+        .collect();
+    let mut n = 0;
+    for (k, s) in shards.iter().enumerate() {
+        eval(s, &["--shard", &format!("{}/3", k + 1), "--threads", "1"]);
+        n += std::fs::read_to_string(s.join("grasps.jsonl"))
+            .unwrap()
+            .lines()
+            .count();
+    }
+    assert_eq!(n, 21, "every line in exactly one shard");
+    let merged = dir.path().join("merged");
+    ok(&graspbench(&[
+        "merge",
+        p(&shards[2]),
+        p(&shards[0]),
+        p(&shards[1]),
+        "--out",
+        p(&merged),
+    ]));
+    for f in ["run.json", "grasps.jsonl", "grasps.csv", "summary.json"] {
+        assert_eq!(
+            std::fs::read(whole.join(f)).unwrap(),
+            std::fs::read(merged.join(f)).unwrap(),
+            "{f} differs"
+        );
+    }
+    // A missing shard, or a shard twice, is refused.
+    let o = graspbench(&[
+        "merge",
+        p(&shards[0]),
+        p(&shards[1]),
+        "--out",
+        p(&dir.path().join("x")),
+    ]);
+    assert!(
+        !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("shard 3/3 is missing")
+    );
+    let o = graspbench(&[
+        "merge",
+        p(&shards[0]),
+        p(&shards[0]),
+        p(&shards[1]),
+        "--out",
+        p(&dir.path().join("y")),
+    ]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("again"));
+    let o = graspbench(&[
+        "eval",
+        "--objects",
+        "builtin:primitives",
+        "--grasps",
+        p(&grasps),
+        "--out",
+        p(&dir.path().join("z")),
+        "--shard",
+        "4/3",
+    ]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("1 <= K <= N"));
+}
+
+#[test]
+fn regress_passes_identical_runs_and_fails_a_planted_regression() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = dir.path().join("demo");
+    let grasps =
+        harness::demo::write_demo_grasps(&harness::objects::ObjectSet::primitives(), &demo)
+            .unwrap();
+    let base = dir.path().join("base");
+    ok(&graspbench(&[
+        "eval",
+        "--objects",
+        "builtin:primitives",
+        "--grasps",
+        p(&grasps),
+        "--protocol",
+        "grasptta",
+        "--no-sim",
+        "--out",
+        p(&base),
+    ]));
+    let regress = |current: &Path| {
+        let junit = dir.path().join("junit.xml");
+        let o = graspbench(&[
+            "regress",
+            "--baseline",
+            p(&base),
+            "--current",
+            p(current),
+            "--junit",
+            p(&junit),
+        ]);
+        (o, std::fs::read_to_string(junit).unwrap())
+    };
+
+    // The same results: nothing changed.
+    let (o, xml) = regress(&base);
+    let md = ok(&o);
+    assert!(md.contains("PASS"), "{md}");
+    assert!(
+        xml.contains("<testsuites") && !xml.contains("<failure"),
+        "{xml}"
+    );
+
+    // Plant a regression: every `wrap` grasp 5 mm deeper.
+    let worse = dir.path().join("worse");
+    std::fs::create_dir_all(&worse).unwrap();
+    for f in ["run.json", "summary.json", "grasps.csv"] {
+        std::fs::copy(base.join(f), worse.join(f)).unwrap();
+    }
+    let mut lines = Vec::new();
+    for l in std::fs::read_to_string(base.join("grasps.jsonl"))
+        .unwrap()
+        .lines()
+    {
+        let mut r: serde_json::Value = serde_json::from_str(l).unwrap();
+        if r["method"] == "wrap" {
+            let d = r["max_depth_cm"].as_f64().unwrap();
+            r["max_depth_cm"] = serde_json::json!(d + 0.5);
+        }
+        lines.push(serde_json::to_string(&r).unwrap());
+    }
+    std::fs::write(worse.join("grasps.jsonl"), lines.join("\n") + "\n").unwrap();
+    let (o, xml) = regress(&worse);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let md = String::from_utf8_lossy(&o.stdout);
+    assert!(md.contains("FAIL"), "{md}");
+    let row = md
+        .lines()
+        .find(|l| l.contains("wrap") && l.contains("max depth"))
+        .unwrap();
+    assert!(row.contains("worse"), "{row}");
+    assert_eq!(xml.matches("<failure").count(), 1, "{xml}");
+
+    // Within a tolerance of 0.6 cm it is not a regression.
+    let tol = dir.path().join("tol.toml");
+    std::fs::write(&tol, "[tolerance]\nmax_depth_cm = 0.6\n").unwrap();
+    let o = graspbench(&[
+        "regress",
+        "--baseline",
+        p(&base),
+        "--current",
+        p(&worse),
+        "--tolerance",
+        p(&tol),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+}
