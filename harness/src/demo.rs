@@ -15,15 +15,14 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
-use crate::geometry::distance::SurfaceMesh;
-use crate::geometry::winding::WindingMesh;
 use crate::grasp::HandSpec;
-use crate::hand::kinematics::{RestJoints, N_JOINTS, N_POSE};
+use crate::hand::kinematics::{RestJoints, N_POSE};
 use crate::hand::mano::Side;
-use crate::hand::skinned::{SkinnedHand, ZONE_NAMES};
+use crate::hand::skinned::SkinnedHand;
 use crate::hand::{open, poses};
 use crate::mesh::{Mesh, Vec3};
 use crate::objects::ObjectSet;
+use crate::placement::{bisect, dominated_by, mean, zone_vertices, SignedDistance as Field};
 
 /// (method, whether the fingers close, depth of palm and closed fingers (m, negative =
 /// gap))
@@ -65,38 +64,6 @@ pub fn write_demo_grasps(objects: &ObjectSet, dir: &Path) -> Result<PathBuf> {
     f.write_all(out.as_bytes())
         .map_err(|e| Error::file(&path, e))?;
     Ok(path)
-}
-
-/// Signed distance to an object: negative inside.
-struct Field {
-    surface: SurfaceMesh,
-    winding: WindingMesh,
-}
-
-impl Field {
-    fn new(mesh: &Mesh, id: &str) -> Result<Field> {
-        Ok(Field {
-            surface: SurfaceMesh::new(mesh, id)?,
-            winding: WindingMesh::new(mesh),
-        })
-    }
-
-    fn at(&self, p: Vec3) -> f64 {
-        let d = self.surface.distance(p);
-        if self.winding.contains(p) {
-            -d
-        } else {
-            d
-        }
-    }
-
-    /// The smallest signed distance over some vertices.
-    fn min_over(&self, points: &[Vec3], which: &[usize]) -> f64 {
-        which
-            .iter()
-            .map(|&i| self.at(points[i]))
-            .fold(f64::INFINITY, f64::min)
-    }
 }
 
 /// The open hand's record for one kind of grasp on one object.
@@ -173,46 +140,4 @@ fn close_fingers(field: &Field, hand: &SkinnedHand, spec: &mut HandSpec, depth: 
         };
         *spec = with(s, spec);
     }
-}
-
-/// The largest x in [lo, hi] with `ok(x)`, for `ok` true at `lo` and false at `hi`
-/// (40 halvings).
-fn bisect(mut lo: f64, mut hi: f64, ok: impl Fn(f64) -> bool) -> f64 {
-    for _ in 0..40 {
-        let mid = 0.5 * (lo + hi);
-        if ok(mid) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    lo
-}
-
-fn zone_vertices(hand: &SkinnedHand, zone: &str) -> Vec<usize> {
-    let z = ZONE_NAMES.iter().position(|n| *n == zone).unwrap() as u8;
-    (0..hand.contact_zones.len())
-        .filter(|&i| hand.contact_zones[i] == z)
-        .collect()
-}
-
-/// Vertices whose largest skinning weight is on one of `joints`.
-fn dominated_by(hand: &SkinnedHand, joints: &[usize]) -> Vec<usize> {
-    hand.rig
-        .weights
-        .chunks_exact(N_JOINTS)
-        .enumerate()
-        .filter(|(_, w)| {
-            let top = (0..N_JOINTS)
-                .max_by(|&a, &b| w[a].total_cmp(&w[b]))
-                .unwrap();
-            joints.contains(&top)
-        })
-        .map(|(i, _)| i)
-        .collect()
-}
-
-fn mean(points: &[Vec3]) -> Vec3 {
-    let n = points.len() as f64;
-    [0, 1, 2].map(|k| points.iter().map(|p| p[k]).sum::<f64>() / n)
 }

@@ -349,6 +349,10 @@ fn score(
                 .map(|(i, _)| i as u32)
                 .collect()
         }),
+        keypoints_cm: hand
+            .keypoints
+            .as_deref()
+            .and_then(crate::metrics::diversity::canonical_keypoints_cm),
     })
 }
 

@@ -1,6 +1,7 @@
 //! graspbench's core: grasp records, object sets, hand models, geometry, metrics,
 //! protocols and the evaluation pipeline. See `shared/ARCHITECTURE.md` for the map.
 
+pub mod data;
 pub mod demo;
 pub mod error;
 pub mod evaluate;
@@ -13,6 +14,7 @@ pub mod mesh;
 pub mod metrics;
 pub mod objects;
 pub mod pipeline;
+pub mod placement;
 pub mod pose;
 pub mod prepared;
 pub mod primitives;

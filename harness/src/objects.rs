@@ -135,8 +135,12 @@ impl ObjectSet {
         if let Some(name) = spec.strip_prefix("builtin:") {
             return match name {
                 "primitives" => Ok(ObjectSet::primitives()),
+                // Downloaded by `graspbench data fetch` into the data folder.
+                n if crate::data::FETCHED_SETS.contains(&n) => crate::data::open_set(n),
                 _ => Err(Error::input(format!(
-                    "unknown built-in object set `{name}`: the built-in sets are `builtin:primitives`"
+                    "unknown built-in object set `{name}`: the built-in sets are \
+                     `builtin:primitives`, and `builtin:ycb`, `builtin:ho3d`, \
+                     `builtin:pybullet-random` once `graspbench data fetch` got them"
                 ))),
             };
         }

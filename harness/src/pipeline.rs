@@ -539,6 +539,14 @@ fn units() -> BTreeMap<String, String> {
         ("contact_area_frac", "fraction of hand surface area"),
         ("displacement_cm", "cm"),
         ("sim_success", "fraction of grasps held (< 2 cm)"),
+        (
+            "entropy",
+            "nats: entropy of k-means (k = 20) cluster counts of canonical keypoints, per method",
+        ),
+        (
+            "cluster_size_cm",
+            "cm: mean distance to the k-means centre, per method",
+        ),
     ]
     .into_iter()
     .map(|(k, v)| (k.to_string(), v.to_string()))

@@ -24,6 +24,10 @@ pub struct Figures {
     /// Hand vertices in contact (5 mm rule), for contact-map plots.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub contact_vertices: Option<Vec<u32>>,
+    /// The 21 keypoints in the hand's canonical frame (cm, 63 values), for the
+    /// diversity figures; parametric hands only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub keypoints_cm: Option<Vec<f64>>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -93,6 +93,7 @@ pub fn summarize(results: &[GraspResult]) -> BTreeMap<String, MethodSummary> {
                 s.n_failed = rs.len() - values.len();
                 figures.insert(name.to_string(), s);
             }
+            diversity(&rs, &mut figures);
             let n_sim_failed = rs
                 .iter()
                 .filter(|r| {
@@ -111,6 +112,37 @@ pub fn summarize(results: &[GraspResult]) -> BTreeMap<String, MethodSummary> {
             (m, summary)
         })
         .collect()
+}
+
+/// The set-level diversity figures (`entropy`, `cluster_size_cm`) of grasps with
+/// keypoints: a value, not a mean over grasps, so only `mean` and `n` are set.
+fn diversity(rs: &[&GraspResult], figures: &mut BTreeMap<String, Stats>) {
+    let features: Vec<Vec<f64>> = rs
+        .iter()
+        .filter_map(|r| r.figures.as_ref()?.keypoints_cm.clone())
+        .collect();
+    if features.is_empty() {
+        return;
+    }
+    let result = crate::metrics::diversity::entropy_and_cluster_size(&features);
+    for (name, value) in [
+        ("entropy", result.map(|r| r.0)),
+        ("cluster_size_cm", result.map(|r| r.1)),
+    ] {
+        figures.insert(
+            name.to_string(),
+            Stats {
+                mean: value,
+                std: None,
+                median: None,
+                min: None,
+                max: None,
+                n: features.len(),
+                n_failed: rs.len() - features.len(),
+                ci95: None,
+            },
+        );
+    }
 }
 
 /// True when no successful grasp could have had this figure (not part of the run).

@@ -368,3 +368,60 @@ fn an_open_hand_grasp_scores_under_every_protocol() {
         assert!(f.contact, "{}", protocol.name);
     }
 }
+
+/// The diversity figures through the whole pipeline: 20 grasps that differ only in
+/// one finger's bend are 20 clusters (entropy ln 20, cluster size 0), however the hands
+/// are turned and placed; 25 copies of one grasp are one cluster (0 and 0).
+#[test]
+fn diversity_of_open_hand_grasps() {
+    use harness::evaluate::EvalOptions;
+    use harness::objects::ObjectSet;
+    let dir = tempfile::tempdir().unwrap();
+    let record = |i: usize, bend: f64| {
+        let mut pose = vec![0.0; 45];
+        pose[2] = bend;
+        serde_json::json!({
+            "schema": "graspbench.grasp/v1", "id": format!("g{i}"),
+            "object": "primitives/sphere", "method": "m",
+            "hand": {"model": "open", "hand_pose": pose, "flat_hand_mean": true,
+                     "global_orient": [0.1 * i as f64, 0.0, 0.3],
+                     "transl": [0.2 + 0.01 * i as f64, 0.0, 0.0]},
+        })
+        .to_string()
+    };
+    let run = |name: &str, lines: Vec<String>| {
+        let grasps = dir.path().join(format!("{name}.jsonl"));
+        std::fs::write(&grasps, lines.join("\n") + "\n").unwrap();
+        let report = harness::pipeline::run(
+            &ObjectSet::primitives(),
+            &grasps,
+            &dir.path().join(name),
+            harness::protocol::by_name("grasptta").unwrap(),
+            EvalOptions {
+                simulate: false,
+                ..EvalOptions::default()
+            },
+            &harness::pipeline::RunOptions {
+                threads: 2,
+                shard: None,
+            },
+            &harness::pipeline::Quiet,
+        )
+        .unwrap();
+        let f = &report.summary.methods["m"].figures;
+        (
+            f["entropy"].mean.unwrap(),
+            f["cluster_size_cm"].mean.unwrap(),
+            f["entropy"].n,
+        )
+    };
+    let (e, size, n) = run(
+        "distinct",
+        (0..20).map(|i| record(i, 0.05 * i as f64)).collect(),
+    );
+    assert_eq!(n, 20);
+    assert!((e - 20f64.ln()).abs() < 1e-12, "{e}");
+    assert!(size.abs() < 1e-9, "{size}");
+    let (e, size, _) = run("same", (0..25).map(|i| record(i, 0.4)).collect());
+    assert!(e.abs() < 1e-12 && size.abs() < 1e-6, "{e} {size}");
+}

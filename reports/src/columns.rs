@@ -100,6 +100,20 @@ pub const COLUMNS: &[Column] = &[
         better: Better::Higher,
     },
     Column {
+        key: "entropy",
+        label: "entropy",
+        unit: "nats",
+        decimals: 2,
+        better: Better::Higher,
+    },
+    Column {
+        key: "cluster_size_cm",
+        label: "cluster size",
+        unit: "cm",
+        decimals: 2,
+        better: Better::Higher,
+    },
+    Column {
         key: "score",
         label: "score",
         unit: "",

@@ -73,6 +73,7 @@ fn grasp(protocol: &str, method: &str, i: usize, v: Vals) -> GraspResult {
                 directions: Vec::new(),
             }),
             contact_vertices: None,
+            keypoints_cm: None,
         }),
     }
 }

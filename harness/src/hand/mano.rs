@@ -344,7 +344,7 @@ impl Array {
         let values = numeric(file)?;
         let values = match order {
             Order::C => values,
-            Order::Fortran => to_c_order(&values, &shape),
+            Order::Fortran => crate::io::pickle::to_c_order(&values, &shape),
         };
         Ok(Array { shape, values })
     }
@@ -367,29 +367,6 @@ fn numeric<R: Read>(file: NpyFile<R>) -> std::io::Result<Vec<f64>> {
         }};
     }
     try_as!(file, f64, f32, i64, i32, u32, u64, i16, u16, i8, u8)
-}
-
-/// Fortran-ordered values (first index fastest) rearranged to C order.
-fn to_c_order(values: &[f64], shape: &[u64]) -> Vec<f64> {
-    let shape: Vec<usize> = shape.iter().map(|&s| s as usize).collect();
-    let mut index = vec![0usize; shape.len()];
-    let mut out = Vec::with_capacity(values.len());
-    for _ in 0..values.len() {
-        let (mut offset, mut stride) = (0, 1);
-        for (i, s) in index.iter().zip(&shape) {
-            offset += i * stride;
-            stride *= s;
-        }
-        out.push(values[offset]);
-        for d in (0..shape.len()).rev() {
-            index[d] += 1;
-            if index[d] < shape[d] {
-                break;
-            }
-            index[d] = 0;
-        }
-    }
-    out
 }
 
 /// Where `ctx` finds a side's model: the MANO folder, or why there is none.

@@ -4,6 +4,7 @@
 
 pub mod contact;
 pub mod depth;
+pub mod diversity;
 pub mod volume;
 
 /// What the metrics need to know about each hand vertex.

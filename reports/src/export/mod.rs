@@ -53,8 +53,13 @@ fn column_keys<S: serde::Serializer>(c: &[&'static Column], s: S) -> Result<S::O
 impl Table {
     /// The caption every format prints: protocol, statistic, version.
     pub fn caption(&self) -> String {
+        let diversity = if self.columns.iter().any(|c| c.key == "entropy") {
+            " (entropy and cluster size: of all the method's grasps)"
+        } else {
+            ""
+        };
         format!(
-            "Protocol `{}` (graspbench {}): mean over grasps; n = grasps scored, failed = grasps that could not be.",
+            "Protocol `{}` (graspbench {}): mean over grasps{diversity}; n = grasps scored, failed = grasps that could not be.",
             self.protocol,
             self.versions.join(", ")
         )
@@ -122,7 +127,11 @@ pub fn tables(runs: &[(&str, &RunSummary)]) -> Vec<Table> {
     }
     for t in &mut out {
         let keep: Vec<usize> = (0..COLUMNS.len())
-            .filter(|&i| t.rows.iter().any(|r| r.cells[i].is_some()))
+            .filter(|&i| {
+                t.rows
+                    .iter()
+                    .any(|r| r.cells[i].as_ref().is_some_and(|s| s.mean.is_some()))
+            })
             .collect();
         t.columns = keep.iter().map(|&i| &COLUMNS[i]).collect();
         for r in &mut t.rows {

@@ -1,0 +1,76 @@
+//! Adapters: read what other methods and datasets wrote, in their own layouts, and
+//! turn it into graspbench grasp records (and, where the source carries its own object
+//! meshes, an object manifest). One [`Adapter`] per source, registered by name for
+//! `graspbench import --from NAME`.
+
+pub mod gf;
+pub mod ghop_official;
+pub mod grasptta;
+pub mod ho3d;
+pub mod obman;
+
+use std::path::{Path, PathBuf};
+
+use harness::grasp::GraspRecord;
+use harness::Result;
+
+/// An object the source carries (e.g. G-HOP's `_oObj.obj`), for the manifest.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImportedObject {
+    pub id: String,
+    /// A mesh file, in metres after `scale`.
+    pub mesh: PathBuf,
+    pub scale: f64,
+    pub category: Option<String>,
+}
+
+/// What an import found.
+#[derive(Clone, Debug, Default)]
+pub struct Imported {
+    pub records: Vec<GraspRecord>,
+    /// Objects to write as a manifest next to the records; empty when the records name
+    /// objects of a known set (e.g. YCB ids).
+    pub objects: Vec<ImportedObject>,
+    /// Files skipped, with why (a bad file never stops the others).
+    pub skipped: Vec<(PathBuf, String)>,
+}
+
+/// Options every adapter understands.
+#[derive(Clone, Debug, Default)]
+pub struct ImportOptions {
+    /// The `method` the records carry (default: the adapter's name).
+    pub method: Option<String>,
+    /// Folder that mesh paths in the records are relative to: the output file's folder.
+    pub out_dir: PathBuf,
+}
+
+/// A reader of one method's or dataset's output.
+pub trait Adapter: Sync {
+    /// `--from` name.
+    fn name(&self) -> &'static str;
+    /// One line: what files it reads.
+    fn summary(&self) -> &'static str;
+    /// Reads a file or folder.
+    fn import(&self, path: &Path, opts: &ImportOptions) -> Result<Imported>;
+}
+
+/// Every adapter, in the order `graspbench import --help` lists them.
+pub fn adapters() -> Vec<Box<dyn Adapter>> {
+    vec![
+        Box::new(grasptta::GraspTta::default()),
+        Box::new(gf::GraspingField::default()),
+        Box::new(ho3d::Ho3d),
+        Box::new(obman::ObMan::from_env()),
+        Box::new(ghop_official::GhopOfficial),
+    ]
+}
+
+/// The adapter of a name, or an error listing them.
+pub fn adapter(name: &str) -> Result<Box<dyn Adapter>> {
+    let all = adapters();
+    let names: Vec<&str> = all.iter().map(|a| a.name()).collect();
+    let list = names.join(", ");
+    all.into_iter().find(|a| a.name() == name).ok_or_else(|| {
+        harness::Error::input(format!("unknown source `{name}` for --from; known: {list}"))
+    })
+}

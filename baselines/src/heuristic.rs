@@ -1,0 +1,865 @@
+//! `heuristic`: a grasp planner for the open hand with no training data.
+//!
+//! For an object and a seed:
+//! 1. **Approach**: a surface point and its outward normal, either a random surface
+//!    sample or the extreme sample along a random principal axis (± direction); points
+//!    whose normal is blocked by the object within [`CLEARANCE`] (concavities, a mug's
+//!    inside) are redrawn.
+//! 2. **Palm**: the flat hand turned so that its palm normal is minus the surface
+//!    normal, rolled about it (half the time with the fingers across the object's
+//!    longest principal axis, so they wrap around it), palm centre over the point, then
+//!    moved along the normal to the closest distance at which no vertex is more than
+//!    [`CONTACT_DEPTH`] inside (bisection on the distance).
+//! 3. **Fingers**: each finger closes base to tip: stage k turns joints k..3 together
+//!    towards their limits ([`MAX_FLEX_DEG`]) until a vertex of the moving part is
+//!    [`CONTACT_DEPTH`] in (steps then bisection on the angle), then joint k is kept.
+//! 4. **Refinement**: [`REFINE_STEPS`] Adam steps on rotation, translation and the 15
+//!    flexion angles of G-HOP's refinement objective (cm^2): for each of the 6 contact
+//!    zones, the squared distance of its closest vertex when that is outside and within
+//!    5 cm (0 when a zone vertex is inside), plus [`PENETRATION_WEIGHT`] x the squared
+//!    depth of every inside vertex. Gradients are analytic: the closest surface point
+//!    gives each vertex's distance gradient, the kinematic tree its motion per
+//!    parameter. The best iterate is kept.
+//!
+//! Everything is seeded and single-threaded per grasp, so a grasp depends on its seed
+//! only.
+
+use std::sync::OnceLock;
+
+use harness::error::{Error, Result};
+use harness::generate::{GenerateOptions, GraspGenerator, Prepared, Target};
+use harness::grasp::{GraspRecord, HandSpec};
+use harness::hand::kinematics::{forward, Mat3, RestJoints, Rigid, N_JOINTS, N_POSE};
+use harness::hand::mano::Side;
+use harness::hand::skinned::{SkinnedHand, ZONE_NAMES};
+use harness::hand::{open, poses};
+use harness::mesh::{add, cross, dot, norm, scale, sub, Mesh, Vec3};
+use harness::placement::{bisect_n, dominated_by, mean, zone_vertices, SignedDistance};
+use harness::pose::Pose;
+
+use crate::random::Rng;
+
+/// How far inside (m) the palm and each finger go before they stop.
+pub const CONTACT_DEPTH: f64 = 0.0015;
+/// The approach normal must be free of the object for this far (m).
+pub const CLEARANCE: f64 = 0.08;
+/// Flexion limits of each finger's joints, base to tip (degrees; index, middle,
+/// pinky, ring, then the thumb, MANO's joint order).
+pub const MAX_FLEX_DEG: [[f64; 3]; 5] = [
+    [80.0, 95.0, 70.0],
+    [80.0, 95.0, 70.0],
+    [80.0, 95.0, 70.0],
+    [80.0, 95.0, 70.0],
+    [50.0, 50.0, 70.0],
+];
+/// Slight hyperextension allowed (degrees).
+pub const MIN_FLEX_DEG: f64 = -10.0;
+pub const REFINE_STEPS: usize = 40;
+/// Adam step sizes: translation (m), rotation (rad), flexion (rad).
+pub const LR: [f64; 3] = [5e-4, 5e-3, 1e-2];
+pub const PENETRATION_WEIGHT: f64 = 1.0;
+/// Contact zones attract their closest vertex from at most this far (m).
+pub const ZONE_REACH: f64 = 0.05;
+/// Sign-grid cells along the object's longest side.
+const SIGN_GRID_CELLS: usize = 40;
+
+/// The open hand as the planners use it: rest skeleton, flexion axes, palm frame and
+/// vertex groups.
+pub struct HandFrame {
+    pub side: Side,
+    pub hand: &'static SkinnedHand,
+    pub joints: [Vec3; N_JOINTS],
+    /// Flexion axis of joints 1..15 ([`poses::flexion_axes`]).
+    pub axes: [Vec3; N_JOINTS - 1],
+    /// Palm-zone centroid, palm normal and wrist-to-fingers direction at rest.
+    pub palm_centre: Vec3,
+    pub palm_normal: Vec3,
+    pub finger_dir: Vec3,
+    pub min_flex: [f64; N_JOINTS - 1],
+    pub max_flex: [f64; N_JOINTS - 1],
+    /// Vertices of each zone ([`ZONE_NAMES`]).
+    pub zones: Vec<Vec<usize>>,
+    /// For joint j (index j - 1): the vertices dominated by j or a joint below it.
+    pub segments: Vec<Vec<usize>>,
+    /// `below[j][k]`: joint k is j or below it.
+    below: [[bool; N_JOINTS]; N_JOINTS],
+}
+
+/// The hand frame of a side, built on first use.
+pub fn frame(side: Side) -> &'static HandFrame {
+    static FRAMES: OnceLock<[HandFrame; 2]> = OnceLock::new();
+    &FRAMES.get_or_init(|| [HandFrame::new(Side::Right), HandFrame::new(Side::Left)])[side as usize]
+}
+
+impl HandFrame {
+    fn new(side: Side) -> HandFrame {
+        let hand = open::hand(side);
+        let RestJoints::Fixed(joints) = &hand.rig.joints else {
+            unreachable!("the open hand's joints are fixed")
+        };
+        let joints = **joints;
+        let parents = hand.rig.parents;
+        let axes = poses::flexion_axes(&joints, &parents);
+        let mut below = [[false; N_JOINTS]; N_JOINTS];
+        for (j, row) in below.iter_mut().enumerate() {
+            for (k, b) in row.iter_mut().enumerate() {
+                let mut a = Some(k);
+                while let Some(x) = a {
+                    if x == j {
+                        *b = true;
+                        break;
+                    }
+                    a = parents[x];
+                }
+            }
+        }
+        let segments = (1..N_JOINTS)
+            .map(|j| {
+                let sub: Vec<usize> = (0..N_JOINTS).filter(|&k| below[j][k]).collect();
+                dominated_by(hand, &sub)
+            })
+            .collect();
+        let palm: Vec<Vec3> = zone_vertices(hand, "palm")
+            .iter()
+            .map(|&i| hand.rig.v_template[i])
+            .collect();
+        let palm_normal = [0.0, -1.0, 0.0];
+        let f = sub(joints[4], joints[0]);
+        let f = sub(f, scale(palm_normal, dot(f, palm_normal)));
+        let mut max_flex = [0.0; N_JOINTS - 1];
+        for (k, d) in MAX_FLEX_DEG.iter().flatten().enumerate() {
+            max_flex[k] = d.to_radians();
+        }
+        HandFrame {
+            side,
+            hand,
+            joints,
+            axes,
+            palm_centre: mean(&palm),
+            palm_normal,
+            finger_dir: scale(f, 1.0 / norm(f)),
+            min_flex: [MIN_FLEX_DEG.to_radians(); N_JOINTS - 1],
+            max_flex,
+            zones: ZONE_NAMES.iter().map(|z| zone_vertices(hand, z)).collect(),
+            segments,
+            below,
+        }
+    }
+
+    /// The joint transforms of a configuration.
+    pub fn posed(&self, cfg: &HandConfig) -> PosedHand {
+        let mut rotations = vec![cfg.rotation];
+        for j in 1..N_JOINTS {
+            rotations.push(Pose::rotation_from_axis_angle(scale(
+                self.axes[j - 1],
+                cfg.flex[j - 1],
+            )));
+        }
+        let global = forward(&self.hand.rig.parents, &rotations, &self.joints);
+        let rel = global
+            .iter()
+            .zip(&self.joints)
+            .map(|(g, p)| {
+                let rp = g.apply(*p);
+                Rigid {
+                    r: g.r,
+                    t: add(sub(g.t, sub(rp, g.t)), cfg.transl),
+                }
+            })
+            .collect();
+        PosedHand { global, rel }
+    }
+
+    /// Vertex `i` of the posed hand (linear blend skinning, as the harness poses it).
+    pub fn vertex(&self, posed: &PosedHand, i: usize) -> Vec3 {
+        let v = self.hand.rig.v_template[i];
+        let w = &self.hand.rig.weights[i * N_JOINTS..(i + 1) * N_JOINTS];
+        let mut out = [0.0; 3];
+        for (wk, a) in w.iter().zip(&posed.rel) {
+            if *wk != 0.0 {
+                let q = a.apply(v);
+                for c in 0..3 {
+                    out[c] += wk * q[c];
+                }
+            }
+        }
+        out
+    }
+
+    /// Whether any of `which` is more than `depth` inside.
+    fn too_deep(
+        &self,
+        field: &SignedDistance,
+        posed: &PosedHand,
+        which: &[usize],
+        depth: f64,
+    ) -> bool {
+        which
+            .iter()
+            .any(|&i| field.at(self.vertex(posed, i)) < -depth)
+    }
+
+    /// A record's hand for a configuration.
+    pub fn spec(&self, cfg: &HandConfig, model: &str) -> HandSpec {
+        let mut pose = vec![0.0; N_POSE - 3];
+        for j in 0..N_JOINTS - 1 {
+            for c in 0..3 {
+                pose[3 * j + c] = cfg.flex[j] * self.axes[j][c];
+            }
+        }
+        HandSpec {
+            model: model.into(),
+            side: Some(
+                match self.side {
+                    Side::Right => "right",
+                    Side::Left => "left",
+                }
+                .into(),
+            ),
+            global_orient: Some(axis_angle(&cfg.rotation).to_vec()),
+            hand_pose: Some(pose),
+            transl: Some(cfg.transl.to_vec()),
+            flat_hand_mean: Some(true),
+            ..HandSpec::default()
+        }
+    }
+}
+
+/// Joint transforms of a posed hand: `global` (without `transl`) and the skinning
+/// transforms `rel` (rest pose removed, `transl` added).
+pub struct PosedHand {
+    pub global: Vec<Rigid>,
+    pub rel: Vec<Rigid>,
+}
+
+/// A hand configuration: global rotation (about the wrist joint, as MANO's
+/// `global_orient`), translation, and each joint's flexion about its axis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HandConfig {
+    pub rotation: Mat3,
+    pub transl: Vec3,
+    pub flex: [f64; N_JOINTS - 1],
+}
+
+impl HandConfig {
+    /// The translation that puts the palm centre at `centre` (the palm centre does not
+    /// move with the fingers).
+    pub fn with_palm_at(
+        hand: &HandFrame,
+        rotation: Mat3,
+        centre: Vec3,
+        flex: [f64; N_JOINTS - 1],
+    ) -> HandConfig {
+        let j0 = hand.joints[0];
+        let rc = mat_vec(&rotation, sub(hand.palm_centre, j0));
+        HandConfig {
+            rotation,
+            transl: sub(sub(centre, rc), j0),
+            flex,
+        }
+    }
+}
+
+/// A planned grasp and how it was found.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    pub config: HandConfig,
+    pub approach_point: Vec3,
+    pub approach_normal: Vec3,
+    /// The objective after closing the fingers and after refinement (cm^2).
+    pub objective_before: f64,
+    pub objective_after: f64,
+}
+
+/// G-HOP's refinement objective, by part (cm^2).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Objective {
+    pub missed_contact: f64,
+    pub penetration: f64,
+    /// The deepest vertex (m, 0 when none is inside).
+    pub max_depth: f64,
+}
+
+impl Objective {
+    pub fn total(&self) -> f64 {
+        self.missed_contact + PENETRATION_WEIGHT * self.penetration
+    }
+}
+
+/// Area-weighted surface samples with outward face normals (deterministic).
+pub struct SurfaceSamples {
+    pub points: Vec<(Vec3, Vec3)>,
+}
+
+impl SurfaceSamples {
+    pub fn new(mesh: &Mesh, n: usize, seed: u64) -> SurfaceSamples {
+        let areas = mesh.face_areas();
+        let mut cum = Vec::with_capacity(areas.len());
+        let mut total = 0.0;
+        for a in &areas {
+            total += a;
+            cum.push(total);
+        }
+        let mut rng = Rng::new(seed);
+        let mut points = Vec::with_capacity(n);
+        while points.len() < n && total > 0.0 {
+            let x = rng.uniform() * total;
+            let f = cum.partition_point(|c| *c < x).min(areas.len() - 1);
+            let [a, b, c] = mesh.triangle(f);
+            let nrm = cross(sub(b, a), sub(c, a));
+            let l = norm(nrm);
+            if l <= 0.0 {
+                continue;
+            }
+            let (mut u, mut v) = (rng.uniform(), rng.uniform());
+            if u + v > 1.0 {
+                (u, v) = (1.0 - u, 1.0 - v);
+            }
+            let p = add(a, add(scale(sub(b, a), u), scale(sub(c, a), v)));
+            points.push((p, scale(nrm, 1.0 / l)));
+        }
+        SurfaceSamples { points }
+    }
+
+    pub fn pick(&self, rng: &mut Rng) -> (Vec3, Vec3) {
+        self.points[rng.below(self.points.len())]
+    }
+}
+
+/// The planner readied for one object.
+pub struct Planner {
+    pub field: SignedDistance,
+    samples: SurfaceSamples,
+    centroid: Vec3,
+    /// Principal axes, largest spread first.
+    axes: [Vec3; 3],
+}
+
+impl Planner {
+    pub fn new(mesh: &Mesh, what: &str) -> Result<Planner> {
+        mesh.validate(what)?;
+        if mesh.faces.is_empty() {
+            return Err(Error::mesh(what, "has no faces"));
+        }
+        let field = SignedDistance::new(mesh, what)?.with_sign_grid(mesh, SIGN_GRID_CELLS);
+        let samples = SurfaceSamples::new(mesh, 2048, 0x5eed);
+        let pts: Vec<Vec3> = samples.points.iter().map(|s| s.0).collect();
+        let centroid = mean(&pts);
+        let mut cov = [[0.0; 3]; 3];
+        for p in &pts {
+            let d = sub(*p, centroid);
+            for a in 0..3 {
+                for b in 0..3 {
+                    cov[a][b] += d[a] * d[b] / pts.len() as f64;
+                }
+            }
+        }
+        Ok(Planner {
+            field,
+            samples,
+            centroid,
+            axes: principal_axes(cov),
+        })
+    }
+
+    /// The grasp of a seed.
+    pub fn plan(&self, hand: &HandFrame, seed: u64) -> Plan {
+        let mut rng = Rng::new(seed);
+        let (point, normal) = self.approach(&mut rng);
+        let roll_dir = self.roll(&mut rng, normal);
+        let mut config = self.place_palm(hand, point, normal, roll_dir);
+        self.close_fingers(hand, &mut config);
+        let objective_before = self.objective(hand, &config).total();
+        let config = self.refine(hand, &config, REFINE_STEPS);
+        let objective_after = self.objective(hand, &config).total();
+        Plan {
+            config,
+            approach_point: point,
+            approach_normal: normal,
+            objective_before,
+            objective_after,
+        }
+    }
+
+    /// A surface point and outward normal with a clear approach.
+    pub fn approach(&self, rng: &mut Rng) -> (Vec3, Vec3) {
+        let mut fallback = None;
+        for _ in 0..32 {
+            let (p, n) = if rng.uniform() < 0.5 {
+                self.samples.pick(rng)
+            } else {
+                let d = scale(
+                    self.axes[rng.below(3)],
+                    if rng.uniform() < 0.5 { -1.0 } else { 1.0 },
+                );
+                self.extreme_sample(d, rng)
+            };
+            let Some(n) = self.outward(p, n) else {
+                continue;
+            };
+            fallback.get_or_insert((p, n));
+            let clear = [0.01, 0.02, 0.04, CLEARANCE]
+                .iter()
+                .all(|&s| self.field.at(add(p, scale(n, s))) > 0.5 * s);
+            if clear {
+                return (p, n);
+            }
+        }
+        fallback.unwrap_or_else(|| {
+            let (p, n) = self.samples.points[0];
+            (p, n)
+        })
+    }
+
+    /// A random sample among those facing `d` and near the extreme along it.
+    fn extreme_sample(&self, d: Vec3, rng: &mut Rng) -> (Vec3, Vec3) {
+        let reach = |p: Vec3| dot(sub(p, self.centroid), d);
+        let top = self
+            .samples
+            .points
+            .iter()
+            .map(|s| reach(s.0))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let candidates: Vec<&(Vec3, Vec3)> = self
+            .samples
+            .points
+            .iter()
+            .filter(|s| dot(s.1, d).abs() > 0.8 && reach(s.0) >= top - 0.2 * top.abs() - 1e-4)
+            .collect();
+        if candidates.is_empty() {
+            return self.samples.pick(rng);
+        }
+        *candidates[rng.below(candidates.len())]
+    }
+
+    /// The normal turned outward (meshes' windings are not always consistent), or
+    /// `None` where the field cannot tell.
+    fn outward(&self, p: Vec3, n: Vec3) -> Option<Vec3> {
+        let e = 0.002;
+        let (a, b) = (
+            self.field.at(add(p, scale(n, e))),
+            self.field.at(sub(p, scale(n, e))),
+        );
+        if a > 0.0 && a >= b {
+            Some(n)
+        } else if b > 0.0 && b > a {
+            Some(scale(n, -1.0))
+        } else {
+            None
+        }
+    }
+
+    /// The fingers' direction in the palm plane: half the time across the longest
+    /// principal axis (±20 degrees), otherwise any.
+    fn roll(&self, rng: &mut Rng, normal: Vec3) -> Vec3 {
+        let n = normal;
+        let across = cross(self.axes[0], n);
+        if rng.uniform() < 0.5 && norm(across) > 0.3 {
+            let a = scale(
+                across,
+                if rng.uniform() < 0.5 { -1.0 } else { 1.0 } / norm(across),
+            );
+            rotate_about(a, n, rng.range(-20.0, 20.0).to_radians())
+        } else {
+            let t = any_perpendicular(n);
+            rotate_about(t, n, rng.range(0.0, 2.0 * std::f64::consts::PI))
+        }
+    }
+
+    /// The flat hand, palm facing the surface at `point`, fingers along `fingers`,
+    /// moved along the normal to the nearest distance at which it is at most
+    /// [`CONTACT_DEPTH`] in.
+    pub fn place_palm(
+        &self,
+        hand: &HandFrame,
+        point: Vec3,
+        normal: Vec3,
+        fingers: Vec3,
+    ) -> HandConfig {
+        let target_n = scale(normal, -1.0);
+        let target_b = cross(target_n, fingers);
+        let rest_b = cross(hand.palm_normal, hand.finger_dir);
+        // R maps (palm normal, fingers, their cross) at rest onto the targets.
+        let mut rotation = [[0.0; 3]; 3];
+        for (a, row) in rotation.iter_mut().enumerate() {
+            for (b, x) in row.iter_mut().enumerate() {
+                *x = target_n[a] * hand.palm_normal[b]
+                    + fingers[a] * hand.finger_dir[b]
+                    + target_b[a] * rest_b[b];
+            }
+        }
+        let all: Vec<usize> = (0..hand.hand.rig.v_template.len()).collect();
+        let at = |h: f64| {
+            HandConfig::with_palm_at(
+                hand,
+                rotation,
+                add(point, scale(normal, h)),
+                [0.0; N_JOINTS - 1],
+            )
+        };
+        let ok = |h: f64| {
+            let cfg = at(h);
+            !hand.too_deep(&self.field, &hand.posed(&cfg), &all, CONTACT_DEPTH)
+        };
+        let h = if ok(0.0) {
+            -bisect_n(0.0, 0.03, 14, |s| ok(-s))
+        } else {
+            let step = 0.005;
+            let mut h = step;
+            while h < 0.3 && !ok(h) {
+                h += step;
+            }
+            -bisect_n(-h, -(h - step), 14, |s| ok(-s))
+        };
+        at(h)
+    }
+
+    /// Closes each finger base to tip until it is [`CONTACT_DEPTH`] in.
+    pub fn close_fingers(&self, hand: &HandFrame, cfg: &mut HandConfig) {
+        for finger in 0..5 {
+            for k in 0..3 {
+                let moving: Vec<usize> = (3 * finger + 1 + k..3 * finger + 4).collect();
+                let start = cfg.flex;
+                let with = |s: f64| {
+                    let mut c = cfg.clone();
+                    for &j in &moving {
+                        c.flex[j - 1] = start[j - 1] + s * (hand.max_flex[j - 1] - start[j - 1]);
+                    }
+                    c
+                };
+                let verts = &hand.segments[moving[0] - 1];
+                let ok = |s: f64| {
+                    !hand.too_deep(&self.field, &hand.posed(&with(s)), verts, CONTACT_DEPTH)
+                };
+                let step = 0.125;
+                let mut s = 0.0;
+                while s < 1.0 && ok(s + step) {
+                    s += step;
+                }
+                let s = if s >= 1.0 {
+                    1.0
+                } else {
+                    bisect_n(s, s + step, 8, ok)
+                };
+                *cfg = with(s);
+            }
+        }
+    }
+
+    /// G-HOP's refinement objective at a configuration.
+    pub fn objective(&self, hand: &HandFrame, cfg: &HandConfig) -> Objective {
+        self.evaluate(hand, cfg, false).0
+    }
+
+    /// The objective and, if asked, its gradient: translation (3), rotation (3, as a
+    /// rotation vector applied on the left about the wrist) and flexion (15).
+    fn evaluate(
+        &self,
+        hand: &HandFrame,
+        cfg: &HandConfig,
+        gradient: bool,
+    ) -> (Objective, [f64; 21]) {
+        let posed = hand.posed(cfg);
+        let n = hand.hand.rig.v_template.len();
+        let mut dist: Vec<Option<(f64, Vec3)>> = vec![None; n];
+        let mut verts = vec![[0.0; 3]; n];
+        for i in 0..n {
+            verts[i] = hand.vertex(&posed, i);
+            dist[i] = self.field.closest_within(verts[i], ZONE_REACH);
+        }
+        // dE/dv per vertex (cm^2 per m).
+        let mut grads: Vec<(usize, Vec3)> = Vec::new();
+        let mut obj = Objective {
+            missed_contact: 0.0,
+            penetration: 0.0,
+            max_depth: 0.0,
+        };
+        for i in 0..n {
+            if let Some((sd, c)) = dist[i] {
+                if sd < 0.0 {
+                    obj.penetration += (100.0 * sd).powi(2);
+                    obj.max_depth = obj.max_depth.max(-sd);
+                    let d = -sd;
+                    if d > 1e-9 {
+                        // Inside: the distance grows towards the surface point c.
+                        let dir = scale(sub(c, verts[i]), 1.0 / d);
+                        let g = 2.0 * PENETRATION_WEIGHT * (100.0 * sd) * 100.0;
+                        grads.push((i, scale(dir, g)));
+                    }
+                }
+            }
+        }
+        for zone in &hand.zones {
+            if zone
+                .iter()
+                .any(|&i| dist[i].is_some_and(|(sd, _)| sd < 0.0))
+            {
+                continue;
+            }
+            let best = zone
+                .iter()
+                .filter_map(|&i| dist[i].map(|(sd, c)| (i, sd, c)))
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((i, d, c)) = best {
+                obj.missed_contact += (100.0 * d).powi(2);
+                if d > 1e-9 {
+                    let dir = scale(sub(verts[i], c), 1.0 / d);
+                    grads.push((i, scale(dir, 2.0 * (100.0 * d) * 100.0)));
+                }
+            }
+        }
+        let mut g = [0.0; 21];
+        if !gradient {
+            return (obj, g);
+        }
+        let wrist = add(posed.global[0].t, cfg.transl);
+        let joint_pos: Vec<Vec3> = posed.global.iter().map(|r| add(r.t, cfg.transl)).collect();
+        let joint_axis: Vec<Vec3> = (1..N_JOINTS)
+            .map(|j| mat_vec(&posed.global[j].r, hand.axes[j - 1]))
+            .collect();
+        for (i, gv) in grads {
+            let v = verts[i];
+            for c in 0..3 {
+                g[c] += gv[c];
+            }
+            let t = cross(sub(v, wrist), gv);
+            for c in 0..3 {
+                g[3 + c] += t[c];
+            }
+            let w = &hand.hand.rig.weights[i * N_JOINTS..(i + 1) * N_JOINTS];
+            for j in 1..N_JOINTS {
+                let wj: f64 = (0..N_JOINTS)
+                    .filter(|&k| hand.below[j][k])
+                    .map(|k| w[k])
+                    .sum();
+                if wj > 0.0 {
+                    let dv = cross(joint_axis[j - 1], sub(v, joint_pos[j]));
+                    g[5 + j] += wj * dot(dv, gv);
+                }
+            }
+        }
+        (obj, g)
+    }
+
+    /// `steps` Adam steps on the objective from `start`; the best iterate.
+    pub fn refine(&self, hand: &HandFrame, start: &HandConfig, steps: usize) -> HandConfig {
+        let mut cfg = start.clone();
+        let mut best = (self.objective(hand, &cfg).total(), cfg.clone());
+        let (mut m, mut v) = ([0.0; 21], [0.0; 21]);
+        let (b1, b2, eps) = (0.9, 0.999, 1e-12);
+        for step in 1..=steps {
+            let (obj, g) = self.evaluate(hand, &cfg, true);
+            if obj.total() < best.0 {
+                best = (obj.total(), cfg.clone());
+            }
+            if obj.total() == 0.0 {
+                break;
+            }
+            let decay = 1.0 - 0.5 * (step - 1) as f64 / steps as f64;
+            let mut delta = [0.0; 21];
+            for k in 0..21 {
+                m[k] = b1 * m[k] + (1.0 - b1) * g[k];
+                v[k] = b2 * v[k] + (1.0 - b2) * g[k] * g[k];
+                let mh = m[k] / (1.0 - b1.powi(step as i32));
+                let vh = v[k] / (1.0 - b2.powi(step as i32));
+                let lr = LR[match k {
+                    0..=2 => 0,
+                    3..=5 => 1,
+                    _ => 2,
+                }] * decay;
+                delta[k] = -lr * mh / (vh.sqrt() + eps);
+            }
+            for c in 0..3 {
+                cfg.transl[c] += delta[c];
+            }
+            let r = Pose::rotation_from_axis_angle([delta[3], delta[4], delta[5]]);
+            // Rotating about the wrist keeps `transl`: MANO rotates about the root joint.
+            cfg.rotation = mat_mul(&r, &cfg.rotation);
+            for j in 0..N_JOINTS - 1 {
+                cfg.flex[j] =
+                    (cfg.flex[j] + delta[6 + j]).clamp(hand.min_flex[j], hand.max_flex[j]);
+            }
+        }
+        let last = self.objective(hand, &cfg).total();
+        if last < best.0 {
+            best = (last, cfg);
+        }
+        best.1
+    }
+}
+
+/// The `heuristic` generator.
+pub struct Heuristic;
+
+impl GraspGenerator for Heuristic {
+    fn name(&self) -> &'static str {
+        "heuristic"
+    }
+
+    fn summary(&self) -> &'static str {
+        "grasp planner: palm onto a sampled approach, fingers closed to contact, G-HOP's contact/penetration refinement"
+    }
+
+    fn needs(&self) -> &'static str {
+        "nothing"
+    }
+
+    fn prepare(&self, target: &Target) -> Result<Box<dyn Prepared + '_>> {
+        Ok(Box::new(Planner::new(target.mesh, &target.spec.id)?))
+    }
+}
+
+impl Prepared for Planner {
+    fn grasp(&self, _index: usize, seed: u64, opts: &GenerateOptions) -> Result<GraspRecord> {
+        let hand = frame(opts.side);
+        let plan = self.plan(hand, seed);
+        record(
+            hand,
+            &plan.config,
+            opts,
+            serde_json::json!({
+                "approach_point": plan.approach_point,
+                "approach_normal": plan.approach_normal,
+                "objective_before": plan.objective_before,
+                "objective_after": plan.objective_after,
+            }),
+        )
+    }
+}
+
+/// A generated record (id, object, method and seed are set by the caller).
+pub fn record(
+    hand: &HandFrame,
+    cfg: &HandConfig,
+    opts: &GenerateOptions,
+    meta: serde_json::Value,
+) -> Result<GraspRecord> {
+    let model = match opts.hand_model.as_str() {
+        m @ ("open" | "mano") => m,
+        m => {
+            return Err(Error::input(format!(
+                "hand model `{m}`: the native baselines make `open` or `mano` hands"
+            )))
+        }
+    };
+    Ok(GraspRecord {
+        schema: None,
+        id: String::new(),
+        object: String::new(),
+        method: String::new(),
+        seed: None,
+        hand: hand.spec(cfg, model),
+        object_pose: None,
+        score: None,
+        meta: Some(meta),
+    })
+}
+
+/// Axis-angle of a rotation matrix, through its quaternion (stable near pi).
+pub fn axis_angle(r: &Mat3) -> Vec3 {
+    let tr = r[0][0] + r[1][1] + r[2][2];
+    let (w, x, y, z) = if tr > 0.0 {
+        let s = (tr + 1.0).sqrt() * 2.0;
+        (
+            0.25 * s,
+            (r[2][1] - r[1][2]) / s,
+            (r[0][2] - r[2][0]) / s,
+            (r[1][0] - r[0][1]) / s,
+        )
+    } else if r[0][0] > r[1][1] && r[0][0] > r[2][2] {
+        let s = (1.0 + r[0][0] - r[1][1] - r[2][2]).sqrt() * 2.0;
+        (
+            (r[2][1] - r[1][2]) / s,
+            0.25 * s,
+            (r[0][1] + r[1][0]) / s,
+            (r[0][2] + r[2][0]) / s,
+        )
+    } else if r[1][1] > r[2][2] {
+        let s = (1.0 + r[1][1] - r[0][0] - r[2][2]).sqrt() * 2.0;
+        (
+            (r[0][2] - r[2][0]) / s,
+            (r[0][1] + r[1][0]) / s,
+            0.25 * s,
+            (r[1][2] + r[2][1]) / s,
+        )
+    } else {
+        let s = (1.0 + r[2][2] - r[0][0] - r[1][1]).sqrt() * 2.0;
+        (
+            (r[1][0] - r[0][1]) / s,
+            (r[0][2] + r[2][0]) / s,
+            (r[1][2] + r[2][1]) / s,
+            0.25 * s,
+        )
+    };
+    let (w, v) = if w < 0.0 {
+        (-w, [-x, -y, -z])
+    } else {
+        (w, [x, y, z])
+    };
+    let s = norm(v);
+    if s < 1e-12 {
+        return scale(v, 2.0);
+    }
+    let angle = 2.0 * s.atan2(w);
+    scale(v, angle / s)
+}
+
+/// Eigenvectors of a symmetric 3x3 matrix, largest eigenvalue first (Jacobi sweeps).
+fn principal_axes(mut a: Mat3) -> [Vec3; 3] {
+    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    for _ in 0..50 {
+        let (p, q) = [(0, 1), (0, 2), (1, 2)]
+            .into_iter()
+            .max_by(|x, y| a[x.0][x.1].abs().total_cmp(&a[y.0][y.1].abs()))
+            .unwrap();
+        if a[p][q].abs() < 1e-18 {
+            break;
+        }
+        let theta = 0.5 * (a[q][q] - a[p][p]) / a[p][q];
+        let t = theta.signum().max(0.0) * 2.0 - 1.0;
+        let t = t / (theta.abs() + (theta * theta + 1.0).sqrt());
+        let c = 1.0 / (t * t + 1.0).sqrt();
+        let s = t * c;
+        let mut j = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        j[p][p] = c;
+        j[q][q] = c;
+        j[p][q] = s;
+        j[q][p] = -s;
+        // a = J^T a J, v = v J
+        let jt = transpose(&j);
+        a = mat_mul(&mat_mul(&jt, &a), &j);
+        v = mat_mul(&v, &j);
+    }
+    let mut order = [0, 1, 2];
+    order.sort_by(|&x, &y| a[y][y].total_cmp(&a[x][x]));
+    order.map(|k| {
+        let e = [v[0][k], v[1][k], v[2][k]];
+        scale(e, 1.0 / norm(e))
+    })
+}
+
+fn rotate_about(v: Vec3, axis: Vec3, angle: f64) -> Vec3 {
+    mat_vec(&Pose::rotation_from_axis_angle(scale(axis, angle)), v)
+}
+
+fn any_perpendicular(n: Vec3) -> Vec3 {
+    let a = if n[0].abs() < 0.9 {
+        [1.0, 0.0, 0.0]
+    } else {
+        [0.0, 1.0, 0.0]
+    };
+    let t = cross(n, a);
+    scale(t, 1.0 / norm(t))
+}
+
+fn mat_vec(m: &Mat3, p: Vec3) -> Vec3 {
+    [0, 1, 2].map(|a| dot(m[a], p))
+}
+
+fn mat_mul(a: &Mat3, b: &Mat3) -> Mat3 {
+    [0, 1, 2].map(|i| [0, 1, 2].map(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
+}
+
+fn transpose(a: &Mat3) -> Mat3 {
+    [0, 1, 2].map(|i| [0, 1, 2].map(|j| a[j][i]))
+}
