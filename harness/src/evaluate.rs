@@ -9,7 +9,7 @@ use crate::geometry::{ParityMesh, SurfaceMesh, WindingMesh};
 use crate::grasp::GraspRecord;
 use crate::hand::{hand_model, HandContext, HandMesh};
 use crate::mesh::{Aabb, Mesh, Vec3};
-use crate::metrics::volume::{filled_volume, shell_volume, Solid};
+use crate::metrics::volume::{box_grid_volume, filled_volume, shell_volume, Solid};
 use crate::metrics::{contact, depth, VertexFacts};
 use crate::objects::ObjectSet;
 use crate::pose::Pose;
@@ -179,6 +179,7 @@ impl<'a> Evaluator<'a> {
                         match self.protocol.inside {
                             InsideTest::Parity => "ray parity, as the published code",
                             InsideTest::WindingNumber => "winding number, robust to holes",
+                            InsideTest::PseudoNormal => "pseudo-normal sign, as the published code",
                         }
                     ));
                 }
@@ -252,6 +253,10 @@ fn score(
             .iter()
             .map(|v| object.winding().contains(*v))
             .collect(),
+        InsideTest::PseudoNormal => {
+            let oriented = object.oriented()?;
+            local.iter().map(|v| oriented.inside(*v)).collect()
+        }
     };
     let distance = local
         .iter()
@@ -291,40 +296,20 @@ fn score(
         VolumeRule::Filled {
             pitch_m,
             hand: faces,
-        } => {
-            let hm = pick(hand, faces);
-            let hs = SurfaceMesh::new(&hm, "hand mesh").map_err(|e| e.to_string())?;
-            let hw = WindingMesh::new(&hm);
-            let identity = |q: Vec3| q;
-            let to_object = |q: Vec3| pose.apply_inverse(q);
-            let hand_solid = Solid {
-                surface: &hs,
-                winding: &hw,
-                watertight: hm.is_watertight(),
-                to_local: &identity,
-            };
-            let object_solid = Solid {
-                surface: &object.surface,
-                winding: object.winding(),
-                watertight: object.watertight,
-                to_local: &to_object,
-            };
-            let object_box = Aabb::of_points(
-                &object
-                    .mesh
-                    .vertices
-                    .iter()
-                    .map(|q| pose.apply(*q))
-                    .collect::<Vec<_>>(),
-            );
-            match hm.aabb().intersection(&object_box) {
-                Some(region) => filled_volume(&hand_solid, &object_solid, &region, pitch_m),
-                None => (0.0, 0),
-            }
-        }
+        } => solid_volume(object, pose, &pick(hand, faces), |a, b, region| {
+            filled_volume(a, b, region, pitch_m)
+        })?,
+        // HALO returns no volume when no hand vertex is inside the object.
+        VolumeRule::BoxGrid { .. } if d.n_inside == 0 => (0.0, 0),
+        VolumeRule::BoxGrid {
+            pitch_m,
+            hand: faces,
+        } => solid_volume(object, pose, &pick(hand, faces), |a, b, region| {
+            box_grid_volume(a, b, region, pitch_m)
+        })?,
     };
 
-    let sim = if ev.options.simulate {
+    let sim = if ev.options.simulate && p.sim != SimRule::None {
         Some(simulate(ev, object, pose, hand)?)
     } else {
         None
@@ -356,10 +341,49 @@ fn score(
     })
 }
 
+/// A volume inside both the hand mesh `hm` and the object, counted by `count` over the
+/// overlap of their boxes (hand frame); 0 when the boxes do not overlap.
+fn solid_volume(
+    object: &PreparedObject,
+    pose: &Pose,
+    hm: &Mesh,
+    count: impl Fn(&Solid, &Solid, &Aabb) -> (f64, usize),
+) -> Result<(f64, usize), String> {
+    let hs = SurfaceMesh::new(hm, "hand mesh").map_err(|e| e.to_string())?;
+    let hw = WindingMesh::new(hm);
+    let identity = |q: Vec3| q;
+    let to_object = |q: Vec3| pose.apply_inverse(q);
+    let hand_solid = Solid {
+        surface: &hs,
+        winding: &hw,
+        watertight: hm.is_watertight(),
+        to_local: &identity,
+    };
+    let object_solid = Solid {
+        surface: &object.surface,
+        winding: object.winding(),
+        watertight: object.watertight,
+        to_local: &to_object,
+    };
+    let object_box = Aabb::of_points(
+        &object
+            .mesh
+            .vertices
+            .iter()
+            .map(|q| pose.apply(*q))
+            .collect::<Vec<_>>(),
+    );
+    Ok(match hm.aabb().intersection(&object_box) {
+        Some(region) => count(&hand_solid, &object_solid, &region),
+        None => (0.0, 0),
+    })
+}
+
 fn pick(hand: &HandMesh, faces: HandFaces) -> Mesh {
     match faces {
         HandFaces::Open => hand.open(),
         HandFaces::Closed => hand.closed(),
+        HandFaces::Sealed => hand.sealed(),
     }
 }
 
@@ -406,6 +430,7 @@ fn simulate(
         })
     };
     match p.sim {
+        SimRule::None => Err(format!("protocol `{}` has no drop test", p.name)),
         SimRule::Legacy => {
             let axis = ev.options.gravity_axis;
             Ok(
@@ -455,5 +480,6 @@ fn mode_name(s: SimRule) -> &'static str {
     match s {
         SimRule::Legacy => "legacy",
         SimRule::Strict => "strict",
+        SimRule::None => "none",
     }
 }

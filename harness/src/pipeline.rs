@@ -285,7 +285,7 @@ pub fn run(
         version: crate::VERSION.into(),
         protocol: serde_json::to_value(protocol).expect("protocol serialises"),
         units: units(),
-        simulation: if options.simulate {
+        simulation: if options.simulate && protocol.sim != crate::protocol::SimRule::None {
             serde_json::json!({
                 "engine": ENGINE,
                 "mode": protocol.sim,
@@ -294,6 +294,7 @@ pub fn run(
                     crate::protocol::SimRule::Legacy => sim::DropParams::legacy(options.gravity_axis.vector(crate::evaluate::GRAVITY)),
                     // One of the six; the others differ only in the gravity direction.
                     crate::protocol::SimRule::Strict => sim::DropParams::strict(crate::evaluate::Axis::ALL[0].vector(crate::evaluate::GRAVITY)),
+                    crate::protocol::SimRule::None => unreachable!("no simulation section without a drop test"),
                 },
                 "decomposition": options.decomposition_for(protocol),
             })

@@ -18,6 +18,7 @@ pub struct PreparedObject {
     pub vertex_mean: Vec3,
     parity: OnceLock<ParityMesh>,
     winding: OnceLock<WindingMesh>,
+    oriented: OnceLock<Result<SurfaceMesh, String>>,
     shell: OnceLock<(f64, Result<Vec<Vec3>, String>)>,
     body: OnceLock<Result<Arc<sim::ObjectBody>, String>>,
 }
@@ -35,6 +36,7 @@ impl PreparedObject {
             mesh,
             parity: OnceLock::new(),
             winding: OnceLock::new(),
+            oriented: OnceLock::new(),
             shell: OnceLock::new(),
             body: OnceLock::new(),
         })
@@ -49,6 +51,17 @@ impl PreparedObject {
 
     pub fn winding(&self) -> &WindingMesh {
         self.winding.get_or_init(|| WindingMesh::new(&self.mesh))
+    }
+
+    /// The surface with pseudo-normals, for the pseudo-normal inside test.
+    pub fn oriented(&self) -> Result<&SurfaceMesh, String> {
+        self.oriented
+            .get_or_init(|| {
+                SurfaceMesh::oriented(&self.mesh, &format!("object `{}`", self.id))
+                    .map_err(|e| e.to_string())
+            })
+            .as_ref()
+            .map_err(Clone::clone)
     }
 
     /// The surface subdivided to edges <= pitch / 2 (object frame).

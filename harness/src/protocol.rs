@@ -13,6 +13,8 @@ pub enum InsideTest {
     Parity,
     /// Generalized winding number >= 0.5.
     WindingNumber,
+    /// Sign of the closest feature's pseudo-normal (libigl's `signed_distance`, HALO).
+    PseudoNormal,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -22,6 +24,9 @@ pub enum HandFaces {
     Open,
     /// Watertight (MANO: with the wrist cap).
     Closed,
+    /// HALO's seal: a vertex at the wrist loop's centre and a fan to it
+    /// (`HandMesh::sealed`).
+    Sealed,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -31,6 +36,9 @@ pub enum VolumeRule {
     SurfaceShell { pitch_m: f64, hand: HandFaces },
     /// Every grid point inside both meshes.
     Filled { pitch_m: f64, hand: HandFaces },
+    /// HALO's grid over the overlap of the two boxes, padded by one step, only when a
+    /// hand vertex is inside the object.
+    BoxGrid { pitch_m: f64, hand: HandFaces },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -40,6 +48,8 @@ pub enum SimRule {
     Legacy,
     /// 1 s under each of the six axis directions, density 500 kg/m^3.
     Strict,
+    /// The published code runs no drop test.
+    None,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -99,6 +109,18 @@ pub const PROTOCOLS: &[Protocol] = &[
         ..GRASPTTA
     },
     Protocol {
+        name: "halo",
+        summary: "HALO / Grasping Field code: pseudo-normal sign, penetration of the deepest hand vertex, 1 mm grid over the boxes' overlap inside both the sealed hand and the object, contact = penetration; no drop test",
+        inside: InsideTest::PseudoNormal,
+        volume: VolumeRule::BoxGrid { pitch_m: 0.001, hand: HandFaces::Sealed },
+        contact_m: 0.0,
+        contact_tight_m: None,
+        sim_hand: HandFaces::Closed,
+        sim: SimRule::None,
+        max_hull_vertices: 64,
+        keep_contact_map: false,
+    },
+    Protocol {
         name: "ghop",
         summary: "our reading of G-HOP Tab. 2: grasptta's maxD, vol, disp, ratio plus avgD and contact area fraction",
         ..GRASPTTA
@@ -106,7 +128,7 @@ pub const PROTOCOLS: &[Protocol] = &[
 ];
 
 /// Protocols documented in PROTOCOLS.md that this build does not compute yet.
-const PLANNED: &[&str] = &["halo", "oakink"];
+const PLANNED: &[&str] = &["oakink"];
 
 pub fn by_name(name: &str) -> Result<&'static Protocol> {
     if let Some(p) = PROTOCOLS.iter().find(|p| p.name == name) {

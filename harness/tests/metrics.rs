@@ -207,3 +207,96 @@ fn inside_tests_differ_on_an_open_mesh() {
     assert!(w.contains(centre));
     assert!((w.winding_number_exact(centre) - (1.0 - 0.5 * (1.0 - 0.95))).abs() < 0.02);
 }
+
+/// `halo`: the deepest hand vertex's depth, HALO's box grid (1 mm, the boxes' overlap
+/// padded by a step) counted against the same points of the true sphere and slab, and
+/// no drop test even when one is asked for.
+#[test]
+fn halo_depth_volume_and_no_drop_test() {
+    let sphere = icosphere(R, 5);
+    let hand = slab(H);
+    let f = score("halo", sphere.clone(), hand.clone(), true);
+    assert!(
+        (f.max_depth_cm - H * 100.0).abs() < 0.02,
+        "{}",
+        f.max_depth_cm
+    );
+    assert!(f.sim.is_none() && f.displacement_cm.is_none());
+    let (a, b) = (hand.aabb(), sphere.aabb());
+    let p = 0.001;
+    let lo: Vec<f64> = (0..3).map(|k| a.min[k].max(b.min[k])).collect();
+    let hi: Vec<f64> = (0..3).map(|k| a.max[k].min(b.max[k])).collect();
+    let n: Vec<i64> = (0..3)
+        .map(|k| ((hi[k] - lo[k] + 2.0 * p) / p) as i64)
+        .collect();
+    let mut want = 0usize;
+    for i in 0..=n[0] {
+        for j in 0..=n[1] {
+            for k in 0..=n[2] {
+                let q = [
+                    lo[0] - p + i as f64 * p,
+                    lo[1] - p + j as f64 * p,
+                    lo[2] - p + k as f64 * p,
+                ];
+                let in_slab =
+                    q[0] > a.min[0] && q[0] < a.max[0] && q[1].abs() < 0.06 && q[2].abs() < 0.06;
+                if in_slab && norm(q) < R {
+                    want += 1;
+                }
+            }
+        }
+    }
+    let want = want as f64 * 1e-3; // points x 1 mm^3, in cm^3
+    assert!(
+        (f.volume_cm3 - want).abs() < 0.03 * want,
+        "{} vs {want}",
+        f.volume_cm3
+    );
+    assert!(f.contact);
+}
+
+/// `halo`'s contact is penetration only: 1 mm away is no contact (5 mm elsewhere), and
+/// no vertex inside means no volume.
+#[test]
+fn halo_contact_is_penetration() {
+    let f = score("halo", icosphere(R, 4), slab(-0.001), false);
+    assert!(!f.contact && f.volume_cm3 == 0.0 && f.max_depth_cm == 0.0);
+    assert!(score("grasptta", icosphere(R, 4), slab(-0.001), false).contact);
+}
+
+/// HALO's seal closes a tube open at one end with a centre vertex and a fan: watertight,
+/// outward, and the prism's volume.
+#[test]
+fn sealed_hand_closes_the_wrist_loop() {
+    use harness::hand::HandMesh;
+    let (n, r, h) = (16usize, 0.02, 0.05);
+    let mut v: Vec<[f64; 3]> = Vec::new();
+    for z in [0.0, h] {
+        for i in 0..n {
+            let t = 2.0 * PI * i as f64 / n as f64;
+            v.push([r * t.cos(), r * t.sin(), z]);
+        }
+    }
+    v.push([0.0, 0.0, 0.0]);
+    let (bottom, c) = (0u32, 2 * n as u32);
+    let mut faces = Vec::new();
+    for i in 0..n as u32 {
+        let j = (i + 1) % n as u32;
+        let (t0, t1) = (i + n as u32, j + n as u32);
+        faces.push([bottom + i, bottom + j, t1]);
+        faces.push([bottom + i, t1, t0]);
+        faces.push([c, bottom + j, bottom + i]);
+    }
+    let mut hand = HandMesh::from_mesh(Mesh::new(v, faces));
+    assert!(!hand.open().is_watertight());
+    hand.seal_ring = Some((n as u32..2 * n as u32).collect());
+    let sealed = hand.sealed();
+    assert!(sealed.is_watertight());
+    assert_eq!(sealed.vertices.len(), 2 * n + 2);
+    let prism = 0.5 * n as f64 * r * r * (2.0 * PI / n as f64).sin() * h;
+    assert!(
+        (sealed.signed_volume() - prism).abs() < 1e-12 * prism.max(1.0),
+        "{}",
+        sealed.signed_volume()
+    );
+}

@@ -44,6 +44,12 @@ pub(super) const PARENTS: [Option<usize>; N_JOINTS] = [
 ];
 
 /// Faces that close the right hand's wrist (`wrist_cap_faces_right`).
+/// The right hand's wrist boundary loop as HALO's evaluation code seals it (its `seal`:
+/// a centre vertex and a fan), for the `halo` protocol.
+pub const HALO_SEAL_RING: [u32; 16] = [
+    108, 79, 78, 121, 214, 215, 279, 239, 234, 92, 38, 122, 118, 117, 119, 120,
+];
+
 pub const WRIST_CAP_RIGHT: [[u32; 3]; 14] = [
     [92, 38, 122],
     [234, 92, 122],
@@ -297,6 +303,10 @@ fn check(
         },
         open_faces: faces.into(),
         closed_faces: closed_faces.into(),
+        seal_ring: Some(match side {
+            Side::Right => HALO_SEAL_RING.iter().copied().collect(),
+            Side::Left => HALO_SEAL_RING.iter().rev().copied().collect(),
+        }),
         mean_pose: hands_mean,
         fingertips: match side {
             Side::Right => TIPS_RIGHT,

@@ -35,6 +35,8 @@ pub struct HandMesh {
     pub contact_zones: Option<Arc<[u8]>>,
     /// Tip vertices, thumb to pinky, for parametric hands.
     pub fingertips: Option<[usize; 5]>,
+    /// The wrist's boundary loop that [`HandMesh::sealed`] closes (MANO).
+    pub seal_ring: Option<Arc<[u32]>>,
 }
 
 impl HandMesh {
@@ -47,6 +49,7 @@ impl HandMesh {
             keypoints: None,
             contact_zones: None,
             fingertips: None,
+            seal_ring: None,
         }
     }
 
@@ -56,6 +59,29 @@ impl HandMesh {
 
     pub fn closed(&self) -> Mesh {
         Mesh::new(self.vertices.clone(), self.closed_faces.clone())
+    }
+
+    /// HALO's sealed hand: the open faces, one more vertex at the mean of the wrist's
+    /// boundary loop and a fan of faces `(ring[i-1], ring[i], centre)` to it (HALO's
+    /// `seal`, left hands with the loop reversed); the closed mesh where the hand has no
+    /// such loop (the open hand's closed faces are already a fan, a mesh hand is used
+    /// as given).
+    pub fn sealed(&self) -> Mesh {
+        let Some(ring) = &self.seal_ring else {
+            return self.closed();
+        };
+        let n = ring.len() as f64;
+        let centre = ring.iter().fold([0.0; 3], |c, &i| {
+            let v = self.vertices[i as usize];
+            [c[0] + v[0] / n, c[1] + v[1] / n, c[2] + v[2] / n]
+        });
+        let c = self.vertices.len() as u32;
+        let mut vertices = self.vertices.clone();
+        vertices.push(centre);
+        let mut faces = self.open_faces.clone();
+        faces
+            .extend((0..ring.len()).map(|i| [ring[(i + ring.len() - 1) % ring.len()], ring[i], c]));
+        Mesh::new(vertices, faces)
     }
 }
 

@@ -82,6 +82,7 @@ fn parse(text: &str) -> SkinnedHand {
         mean_pose,
         fingertips: a.fingertips,
         contact_zones: a.contact_zones.into(),
+        seal_ring: None,
     }
 }
 

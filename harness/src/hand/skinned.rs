@@ -39,6 +39,9 @@ pub struct SkinnedHand {
     pub fingertips: [usize; 5],
     /// Each vertex's zone ([`ZONE_NAMES`]) or [`NO_ZONE`].
     pub contact_zones: Arc<[u8]>,
+    /// The wrist's boundary loop for HALO's seal ([`HandMesh::sealed`]); `None` where the
+    /// closed faces already are that seal.
+    pub seal_ring: Option<Arc<[u32]>>,
 }
 
 impl SkinnedHand {
@@ -82,6 +85,7 @@ impl SkinnedHand {
             keypoints: Some(KEYPOINTS_21.iter().map(|&i| points[i]).collect()),
             contact_zones: Some(self.contact_zones.clone()),
             fingertips: Some(self.fingertips),
+            seal_ring: self.seal_ring.clone(),
         })
     }
 
@@ -115,6 +119,10 @@ impl SkinnedHand {
             },
             open_faces: reverse(&self.open_faces),
             closed_faces: reverse(&self.closed_faces),
+            seal_ring: self
+                .seal_ring
+                .as_ref()
+                .map(|r| r.iter().rev().copied().collect()),
             mean_pose,
             ..self.clone()
         }

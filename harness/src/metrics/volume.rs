@@ -84,17 +84,48 @@ impl Solid<'_> {
 /// surface crosses are classified at once and only blocks on a surface are split.
 /// Returns (volume m^3, points counted).
 pub fn filled_volume(a: &Solid, b: &Solid, region: &Aabb, pitch: f64) -> (f64, usize) {
+    let origin = [0.5 * pitch; 3];
     let lo: [i64; 3] = region.min.map(|c| (c / pitch - 0.5).ceil() as i64);
     let hi: [i64; 3] = region.max.map(|c| (c / pitch - 0.5).floor() as i64);
+    lattice_volume(a, b, origin, lo, hi, pitch)
+}
+
+/// `halo`: HALO's `uniform_box_sampling` grid over `region` (the overlap of the two
+/// meshes' boxes), padded by one step: per axis the points `min - pitch + i pitch`,
+/// `i = 0 ..= floor((max - min + 2 pitch) / pitch)`, inside both solids.
+/// Returns (volume m^3, points counted).
+pub fn box_grid_volume(a: &Solid, b: &Solid, region: &Aabb, pitch: f64) -> (f64, usize) {
+    let origin = region.min.map(|c| c - pitch);
+    let hi = [0, 1, 2].map(|k| ((region.max[k] - region.min[k] + 2.0 * pitch) / pitch) as i64);
+    lattice_volume(a, b, origin, [0; 3], hi, pitch)
+}
+
+/// Points `origin + i pitch`, `lo <= i <= hi`, inside both solids.
+fn lattice_volume(
+    a: &Solid,
+    b: &Solid,
+    origin: Vec3,
+    lo: [i64; 3],
+    hi: [i64; 3],
+    pitch: f64,
+) -> (f64, usize) {
     if (0..3).any(|k| lo[k] > hi[k]) {
         return (0.0, 0);
     }
-    let n = count(a, b, lo, hi, pitch, [State::Mixed; 2]);
+    let n = count(a, b, origin, lo, hi, pitch, [State::Mixed; 2]);
     (n as f64 * pitch.powi(3), n as usize)
 }
 
-fn count(a: &Solid, b: &Solid, lo: [i64; 3], hi: [i64; 3], pitch: f64, known: [State; 2]) -> u64 {
-    let centre: Vec3 = [0, 1, 2].map(|k| ((lo[k] + hi[k]) as f64 * 0.5 + 0.5) * pitch);
+fn count(
+    a: &Solid,
+    b: &Solid,
+    origin: Vec3,
+    lo: [i64; 3],
+    hi: [i64; 3],
+    pitch: f64,
+    known: [State; 2],
+) -> u64 {
+    let centre: Vec3 = [0, 1, 2].map(|k| origin[k] + (lo[k] + hi[k]) as f64 * 0.5 * pitch);
     let half: Vec3 = [0, 1, 2].map(|k| (hi[k] - lo[k]) as f64 * 0.5 * pitch);
     let radius = norm(half);
     let mut states = known;
@@ -115,5 +146,6 @@ fn count(a: &Solid, b: &Solid, lo: [i64; 3], hi: [i64; 3], pitch: f64, known: [S
     let (mut hi_left, mut lo_right) = (hi, lo);
     hi_left[axis] = mid;
     lo_right[axis] = mid + 1;
-    count(a, b, lo, hi_left, pitch, states) + count(a, b, lo_right, hi, pitch, states)
+    count(a, b, origin, lo, hi_left, pitch, states)
+        + count(a, b, origin, lo_right, hi, pitch, states)
 }
