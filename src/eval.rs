@@ -18,7 +18,7 @@ pub struct EvalArgs {
     /// Grasp records, JSON Lines (graspbench.grasp/v1).
     #[arg(long)]
     grasps: PathBuf,
-    /// strict (default), grasptta, obman, ghop, halo.
+    /// strict (default), grasptta, obman, ghop, halo, oakink.
     #[arg(long, default_value = "strict")]
     protocol: String,
     /// Output folder: grasps.csv, grasps.jsonl, summary.json; a rerun resumes.

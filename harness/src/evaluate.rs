@@ -8,13 +8,13 @@ use crate::geometry::parity::RAY_DIRECTION;
 use crate::geometry::{ParityMesh, SurfaceMesh, WindingMesh};
 use crate::grasp::GraspRecord;
 use crate::hand::{hand_model, HandContext, HandMesh};
-use crate::mesh::{Aabb, Mesh, Vec3};
+use crate::mesh::{norm, Aabb, Mesh, Vec3};
 use crate::metrics::volume::{box_grid_volume, filled_volume, shell_volume, Solid};
 use crate::metrics::{contact, depth, VertexFacts};
 use crate::objects::ObjectSet;
 use crate::pose::Pose;
 use crate::prepared::PreparedObject;
-use crate::protocol::{HandFaces, InsideTest, Protocol, SimRule, VolumeRule};
+use crate::protocol::{DepthRule, HandFaces, InsideTest, Protocol, SimRule, VolumeRule};
 use crate::results::{DirectionResult, Figures, SimOutcome};
 
 /// The physics engine of the drop tests, as results name it.
@@ -263,7 +263,10 @@ fn score(
         .zip(&inside)
         .map(|(v, &ins)| {
             if ins {
-                Some(object.surface.distance(*v))
+                Some(match p.depth {
+                    DepthRule::Surface => object.surface.distance(*v),
+                    DepthRule::NearestVertex => nearest_vertex_distance(&object.mesh, *v),
+                })
             } else {
                 object.surface.distance_within(*v, p.contact_m)
             }
@@ -301,6 +304,19 @@ fn score(
         })?,
         // HALO returns no volume when no hand vertex is inside the object.
         VolumeRule::BoxGrid { .. } if d.n_inside == 0 => (0.0, 0),
+        VolumeRule::ObjectVoxels { n, hand: faces } => {
+            let hm = pick(hand, faces);
+            let (centres, voxel) = object.filled_voxels(n)?;
+            // OakInk's check_mesh_contains: ray parity against the watertight hand.
+            let pm = ParityMesh::new(&hm, RAY_DIRECTION);
+            let reach = hm.aabb();
+            let count = centres
+                .iter()
+                .map(|c| pose.apply(*c))
+                .filter(|c| reach.contains(c) && pm.contains(*c))
+                .count();
+            (count as f64 * voxel, count)
+        }
         VolumeRule::BoxGrid {
             pitch_m,
             hand: faces,
@@ -339,6 +355,19 @@ fn score(
             .as_deref()
             .and_then(crate::metrics::diversity::canonical_keypoints_cm),
     })
+}
+
+/// OakInk's depth: the distance to the nearest object vertex (brute force over the
+/// vertices, as its `cdist`; only inside hand vertices ask).
+fn nearest_vertex_distance(mesh: &Mesh, p: Vec3) -> f64 {
+    mesh.vertices
+        .iter()
+        .map(|q| {
+            let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+            d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+        })
+        .fold(f64::INFINITY, f64::min)
+        .sqrt()
 }
 
 /// A volume inside both the hand mesh `hm` and the object, counted by `count` over the
@@ -403,7 +432,7 @@ fn simulate(
         engine: ENGINE.into(),
         failed: true,
         error: Some(e),
-        displacement_cm: if mode == "legacy" {
+        displacement_cm: if mode.starts_with("legacy") {
             Some(LEGACY_SIM_FAILURE_CM)
         } else {
             None
@@ -423,28 +452,44 @@ fn simulate(
             pose.translation,
             &params,
         )
-        .map(|r| DirectionResult {
-            gravity: axis.name(),
-            translation_cm: r.translation_m * 100.0,
-            rotation_deg: r.rotation_rad.to_degrees(),
+        .map(|r| {
+            (
+                DirectionResult {
+                    gravity: axis.name(),
+                    translation_cm: r.translation_m * 100.0,
+                    rotation_deg: r.rotation_rad.to_degrees(),
+                },
+                r.final_offset,
+            )
         })
     };
     match p.sim {
         SimRule::None => Err(format!("protocol `{}` has no drop test", p.name)),
-        SimRule::Legacy => {
+        SimRule::Legacy | SimRule::LegacyFromOrigin => {
             let axis = ev.options.gravity_axis;
+            let mode = mode_name(p.sim);
             Ok(
                 match run(axis, sim::DropParams::legacy(axis.vector(GRAVITY))) {
-                    Ok(d) => SimOutcome {
-                        mode: "legacy".into(),
-                        engine: ENGINE.into(),
-                        failed: false,
-                        error: None,
-                        displacement_cm: Some(d.translation_cm),
-                        success: Some(d.translation_cm < STRICT_HOLD_CM),
-                        directions: vec![d],
-                    },
-                    Err(e) => fail("legacy", e.to_string(), vec![]),
+                    Ok((d, offset)) => {
+                        let displacement = if p.sim == SimRule::LegacyFromOrigin {
+                            // OakInk: norm of the final centre (vertex mean), not of its
+                            // change.
+                            let c = pose.apply(object.vertex_mean);
+                            norm([c[0] + offset[0], c[1] + offset[1], c[2] + offset[2]]) * 100.0
+                        } else {
+                            d.translation_cm
+                        };
+                        SimOutcome {
+                            mode: mode.into(),
+                            engine: ENGINE.into(),
+                            failed: false,
+                            error: None,
+                            displacement_cm: Some(displacement),
+                            success: Some(d.translation_cm < STRICT_HOLD_CM),
+                            directions: vec![d],
+                        }
+                    }
+                    Err(e) => fail(mode, e.to_string(), vec![]),
                 },
             )
         }
@@ -452,7 +497,7 @@ fn simulate(
             let mut dirs = vec![];
             for axis in Axis::ALL {
                 match run(axis, sim::DropParams::strict(axis.vector(GRAVITY))) {
-                    Ok(d) => dirs.push(d),
+                    Ok((d, _)) => dirs.push(d),
                     Err(e) => {
                         return Ok(fail(
                             "strict",
@@ -481,5 +526,6 @@ fn mode_name(s: SimRule) -> &'static str {
         SimRule::Legacy => "legacy",
         SimRule::Strict => "strict",
         SimRule::None => "none",
+        SimRule::LegacyFromOrigin => "legacy-from-origin",
     }
 }

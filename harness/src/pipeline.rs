@@ -289,9 +289,9 @@ pub fn run(
             serde_json::json!({
                 "engine": ENGINE,
                 "mode": protocol.sim,
-                "gravity_axis": if protocol.sim == crate::protocol::SimRule::Legacy { options.gravity_axis.name() } else { "all six".into() },
+                "gravity_axis": if protocol.sim != crate::protocol::SimRule::Strict { options.gravity_axis.name() } else { "all six".into() },
                 "parameters": match protocol.sim {
-                    crate::protocol::SimRule::Legacy => sim::DropParams::legacy(options.gravity_axis.vector(crate::evaluate::GRAVITY)),
+                    crate::protocol::SimRule::Legacy | crate::protocol::SimRule::LegacyFromOrigin => sim::DropParams::legacy(options.gravity_axis.vector(crate::evaluate::GRAVITY)),
                     // One of the six; the others differ only in the gravity direction.
                     crate::protocol::SimRule::Strict => sim::DropParams::strict(crate::evaluate::Axis::ALL[0].vector(crate::evaluate::GRAVITY)),
                     crate::protocol::SimRule::None => unreachable!("no simulation section without a drop test"),

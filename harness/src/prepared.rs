@@ -8,6 +8,7 @@ use crate::geometry::parity::RAY_DIRECTION;
 use crate::geometry::voxel::subdivide_to_size;
 use crate::geometry::{ParityMesh, SurfaceMesh, WindingMesh};
 use crate::mesh::{Mesh, Vec3};
+use crate::metrics::volume::{filled_voxel_centres, Solid};
 use crate::objects::ObjectSpec;
 
 pub struct PreparedObject {
@@ -19,6 +20,7 @@ pub struct PreparedObject {
     parity: OnceLock<ParityMesh>,
     winding: OnceLock<WindingMesh>,
     oriented: OnceLock<Result<SurfaceMesh, String>>,
+    voxels: OnceLock<(u32, Vec<Vec3>, f64)>,
     shell: OnceLock<(f64, Result<Vec<Vec3>, String>)>,
     body: OnceLock<Result<Arc<sim::ObjectBody>, String>>,
 }
@@ -37,6 +39,7 @@ impl PreparedObject {
             parity: OnceLock::new(),
             winding: OnceLock::new(),
             oriented: OnceLock::new(),
+            voxels: OnceLock::new(),
             shell: OnceLock::new(),
             body: OnceLock::new(),
         })
@@ -51,6 +54,29 @@ impl PreparedObject {
 
     pub fn winding(&self) -> &WindingMesh {
         self.winding.get_or_init(|| WindingMesh::new(&self.mesh))
+    }
+
+    /// The centres of the object's filled voxels on an `n`^3 binvox grid (object frame)
+    /// and one voxel's volume (m^3); one `n` per object (a protocol's).
+    pub fn filled_voxels(&self, n: u32) -> Result<(&[Vec3], f64), String> {
+        let (m, centres, volume) = self.voxels.get_or_init(|| {
+            let identity = |q: Vec3| q;
+            let solid = Solid {
+                surface: &self.surface,
+                winding: self.winding(),
+                watertight: self.watertight,
+                to_local: &identity,
+            };
+            let (c, v) = filled_voxel_centres(&solid, &self.mesh.aabb(), n);
+            (n, c, v)
+        });
+        if *m != n {
+            return Err(format!(
+                "object `{}`: voxels at {m}^3 already made, {n}^3 asked",
+                self.id
+            ));
+        }
+        Ok((centres, *volume))
     }
 
     /// The surface with pseudo-normals, for the pseudo-normal inside test.

@@ -39,6 +39,19 @@ pub enum VolumeRule {
     /// HALO's grid over the overlap of the two boxes, padded by one step, only when a
     /// hand vertex is inside the object.
     BoxGrid { pitch_m: f64, hand: HandFaces },
+    /// OakInk's: the centres of the object's filled voxels on an `n`^3 cube over its
+    /// box (binvox), counted inside the hand.
+    ObjectVoxels { n: u32, hand: HandFaces },
+}
+
+/// What an inside hand vertex's depth is measured to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DepthRule {
+    /// The closest point of the object's surface.
+    Surface,
+    /// The nearest object vertex (OakInk's `cdist`).
+    NearestVertex,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -50,6 +63,9 @@ pub enum SimRule {
     Strict,
     /// The published code runs no drop test.
     None,
+    /// OakInk's: the legacy drop, displacement = the final centre's distance from the
+    /// scene's origin (its `norm(pos_end)`), so the object's initial offset counts.
+    LegacyFromOrigin,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -58,6 +74,7 @@ pub struct Protocol {
     pub summary: &'static str,
     /// Inside test for hand vertices against the object and for volume points.
     pub inside: InsideTest,
+    pub depth: DepthRule,
     pub volume: VolumeRule,
     /// A hand vertex is in contact when inside the object or this close (m).
     pub contact_m: f64,
@@ -78,6 +95,7 @@ const GRASPTTA: Protocol = Protocol {
     name: "grasptta",
     summary: "GraspTTA/ObMan code: parity inside test, 5 mm object-surface voxels inside the open hand, 35-step legacy drop",
     inside: InsideTest::Parity,
+    depth: DepthRule::Surface,
     volume: VolumeRule::SurfaceShell { pitch_m: 0.005, hand: HandFaces::Open },
     contact_m: 0.005,
     contact_tight_m: None,
@@ -93,6 +111,7 @@ pub const PROTOCOLS: &[Protocol] = &[
         name: "strict",
         summary: "graspbench's corrected protocol: closed hand, winding-number inside test, filled 1 mm voxels, six-direction 1 s drop test",
         inside: InsideTest::WindingNumber,
+        depth: DepthRule::Surface,
         volume: VolumeRule::Filled { pitch_m: 0.001, hand: HandFaces::Closed },
         contact_m: 0.005,
         contact_tight_m: Some(0.002),
@@ -112,6 +131,7 @@ pub const PROTOCOLS: &[Protocol] = &[
         name: "halo",
         summary: "HALO / Grasping Field code: pseudo-normal sign, penetration of the deepest hand vertex, 1 mm grid over the boxes' overlap inside both the sealed hand and the object, contact = penetration; no drop test",
         inside: InsideTest::PseudoNormal,
+        depth: DepthRule::Surface,
         volume: VolumeRule::BoxGrid { pitch_m: 0.001, hand: HandFaces::Sealed },
         contact_m: 0.0,
         contact_tight_m: None,
@@ -121,27 +141,26 @@ pub const PROTOCOLS: &[Protocol] = &[
         keep_contact_map: false,
     },
     Protocol {
+        name: "oakink",
+        summary: "OakInk grasp-generation code: parity inside test, depth to the nearest object vertex, the object's 128^3 filled voxels inside the closed hand, legacy drop with displacement from the origin",
+        depth: DepthRule::NearestVertex,
+        volume: VolumeRule::ObjectVoxels { n: 128, hand: HandFaces::Closed },
+        sim_hand: HandFaces::Closed,
+        sim: SimRule::LegacyFromOrigin,
+        ..GRASPTTA
+    },
+    Protocol {
         name: "ghop",
         summary: "our reading of G-HOP Tab. 2: grasptta's maxD, vol, disp, ratio plus avgD and contact area fraction",
         ..GRASPTTA
     },
 ];
 
-/// Protocols documented in PROTOCOLS.md that this build does not compute yet.
-const PLANNED: &[&str] = &["oakink"];
-
 pub fn by_name(name: &str) -> Result<&'static Protocol> {
     if let Some(p) = PROTOCOLS.iter().find(|p| p.name == name) {
         return Ok(p);
     }
     let known: Vec<&str> = PROTOCOLS.iter().map(|p| p.name).collect();
-    if PLANNED.contains(&name) {
-        return Err(Error::input(format!(
-            "protocol `{name}` is not implemented in graspbench {} yet; available: {}",
-            crate::VERSION,
-            known.join(", ")
-        )));
-    }
     Err(Error::input(format!(
         "unknown protocol `{name}`; available: {}",
         known.join(", ")

@@ -300,3 +300,55 @@ fn sealed_hand_closes_the_wrist_loop() {
         sealed.signed_volume()
     );
 }
+
+/// `oakink`: depth to the nearest object vertex (a box has only its corners), and the
+/// box's filled voxels on binvox's 128^3 cube counted by formula.
+#[test]
+fn oakink_depth_and_voxel_volume() {
+    use harness::primitives::cuboid;
+    let (a, b, c) = (0.06, 0.05, 0.1);
+    let object = cuboid([a, b, c]);
+    // A slab whose face is 5 mm into the box's +x face.
+    let hand = translated(
+        tessellated_box([0.02, 0.04, 0.04], 0.002),
+        [a / 2.0 - 0.005 + 0.01, 0.0, 0.0],
+    );
+    let f = score("oakink", object.clone(), hand.clone(), false);
+    let inside =
+        |p: &[f64; 3]| p[0].abs() < a / 2.0 && p[1].abs() < b / 2.0 && p[2].abs() < c / 2.0;
+    let want = hand
+        .vertices
+        .iter()
+        .filter(|p| inside(p))
+        .map(|p| {
+            object
+                .vertices
+                .iter()
+                .map(|q| norm([q[0] - p[0], q[1] - p[1], q[2] - p[2]]))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .fold(0.0, f64::max);
+    assert!(
+        (f.max_depth_cm - want * 100.0).abs() < 1e-6,
+        "{} vs {}",
+        f.max_depth_cm,
+        want * 100.0
+    );
+    assert!(f.max_depth_cm > 2.0, "corners are far: {}", f.max_depth_cm);
+
+    // Enclosed in a big hand: every filled voxel of the box counts.
+    let f = score(
+        "oakink",
+        object,
+        tessellated_box([0.3, 0.3, 0.3], 0.05),
+        false,
+    );
+    let p = c / 128.0;
+    let count = |e: f64| (e / p - 0.5).ceil().min(128.0);
+    let want = count(a) * count(b) * count(c) * p.powi(3) * 1e6;
+    assert!(
+        (f.volume_cm3 - want).abs() < 1e-9,
+        "{} vs {want}",
+        f.volume_cm3
+    );
+}

@@ -82,3 +82,22 @@ fn a_pinch_holds_and_one_finger_does_not() {
         one.sim
     );
 }
+
+/// `oakink` reports the final centre's distance from the origin (its
+/// `norm(pos_end)`): an object 10 cm off the origin that falls freely is
+/// sqrt(10^2 + fall^2) cm away; at the origin it is the fall alone.
+#[test]
+fn oakink_displacement_counts_the_initial_offset() {
+    let off = score(
+        "oakink",
+        translated(icosphere(0.04, 3), [0.1, 0.0, 0.0]),
+        far_slab(),
+        true,
+    );
+    let want = (10.0f64.powi(2) + free_fall_cm(35.0).powi(2)).sqrt();
+    let d = off.displacement_cm.unwrap();
+    assert!((d - want).abs() < 1e-3, "{d} vs {want}");
+    let at_origin = score("oakink", icosphere(0.04, 3), far_slab(), true);
+    assert!((at_origin.displacement_cm.unwrap() - free_fall_cm(35.0)).abs() < 1e-3);
+    assert_eq!(off.sim.unwrap().mode, "legacy-from-origin");
+}

@@ -100,6 +100,63 @@ pub fn box_grid_volume(a: &Solid, b: &Solid, region: &Aabb, pitch: f64) -> (f64,
     lattice_volume(a, b, origin, [0; 3], hi, pitch)
 }
 
+/// `oakink`: the centres of a solid's filled voxels on binvox's grid, `n` voxels a side
+/// over the cube on its box's minimum corner with the box's longest side. Returns
+/// (centres, the volume of one voxel in m^3).
+pub fn filled_voxel_centres(solid: &Solid, bounds: &Aabb, n: u32) -> (Vec<Vec3>, f64) {
+    let side = (0..3)
+        .map(|k| bounds.max[k] - bounds.min[k])
+        .fold(0.0, f64::max);
+    let pitch = side / n as f64;
+    let origin = bounds.min.map(|c| c + 0.5 * pitch);
+    let hi = [n as i64 - 1; 3];
+    let mut out = Vec::new();
+    collect(solid, origin, [0; 3], hi, pitch, State::Mixed, &mut out);
+    (out, pitch.powi(3))
+}
+
+fn collect(
+    s: &Solid,
+    origin: Vec3,
+    lo: [i64; 3],
+    hi: [i64; 3],
+    pitch: f64,
+    known: State,
+    out: &mut Vec<Vec3>,
+) {
+    let centre: Vec3 = [0, 1, 2].map(|k| origin[k] + (lo[k] + hi[k]) as f64 * 0.5 * pitch);
+    let half: Vec3 = [0, 1, 2].map(|k| (hi[k] - lo[k]) as f64 * 0.5 * pitch);
+    let state = match known {
+        State::Mixed => s.state(centre, norm(half)),
+        other => other,
+    };
+    match state {
+        State::Outside => {}
+        State::Inside => {
+            for i in lo[0]..=hi[0] {
+                for j in lo[1]..=hi[1] {
+                    for k in lo[2]..=hi[2] {
+                        out.push([
+                            origin[0] + i as f64 * pitch,
+                            origin[1] + j as f64 * pitch,
+                            origin[2] + k as f64 * pitch,
+                        ]);
+                    }
+                }
+            }
+        }
+        State::Mixed => {
+            let axis = (0..3).max_by_key(|&k| hi[k] - lo[k]).unwrap();
+            let mid = (lo[axis] + hi[axis]).div_euclid(2);
+            let (mut hi_left, mut lo_right) = (hi, lo);
+            hi_left[axis] = mid;
+            lo_right[axis] = mid + 1;
+            collect(s, origin, lo, hi_left, pitch, State::Mixed, out);
+            collect(s, origin, lo_right, hi, pitch, State::Mixed, out);
+        }
+    }
+}
+
 /// Points `origin + i pitch`, `lo <= i <= hi`, inside both solids.
 fn lattice_volume(
     a: &Solid,
