@@ -25,7 +25,7 @@ enum DataCommand {
 #[derive(Args)]
 struct FetchArgs {
     /// `ycb` (78 YCB meshes, with the 10 HO3D objects as `ho3d.toml`),
-    /// `pybullet-random` (1000 random_urdfs objects), or `all`.
+    /// `pybullet-random` (999 of pybullet's random_urdfs objects), or `all`.
     #[arg(required = true)]
     sets: Vec<String>,
     /// Data folder (default: $GRASPBENCH_DATA, else ~/.cache/graspbench/data).

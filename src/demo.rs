@@ -28,6 +28,7 @@ pub fn run(a: DemoArgs) -> Result<i32> {
     let threads = a
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    generate_baselines(&objects, &grasps, threads)?;
     let mut code = 0;
     let mut folders = Vec::new();
     for name in ["strict", "grasptta"] {
@@ -52,6 +53,10 @@ pub fn run(a: DemoArgs) -> Result<i32> {
     }
     write_reports(&folders, &a.out)?;
     println!(
+        "Leaderboard (both protocols; `graspbench report` made it):\n\n{}",
+        std::fs::read_to_string(a.out.join("report.md"))?
+    );
+    println!(
         "Grasps: {}; results: {}/<protocol>/{{grasps.csv,grasps.jsonl,summary.json}}; report: {}/report.{{md,html}}, plots in {}/plots/",
         grasps.display(),
         a.out.display(),
@@ -59,6 +64,42 @@ pub fn run(a: DemoArgs) -> Result<i32> {
         a.out.display()
     );
     Ok(code)
+}
+
+/// Grasps per object from each native baseline.
+const BASELINE_GRASPS: usize = 2;
+
+/// Appends `heuristic` and `random` grasps (seed 0) to the demo's grasp file; each is
+/// generated into its own file first, so a rerun reuses them.
+fn generate_baselines(objects: &ObjectSet, grasps: &Path, threads: usize) -> Result<()> {
+    let registry = crate::generate::registry();
+    let dir = grasps.parent().unwrap_or(Path::new("."));
+    let mut all = std::fs::read_to_string(grasps)
+        .with_context(|| format!("{}: cannot read", grasps.display()))?;
+    for method in ["heuristic", "random"] {
+        let out = dir.join(format!("{method}.jsonl"));
+        let opts = harness::generate::GenerateOptions {
+            n: BASELINE_GRASPS,
+            seed: 0,
+            threads,
+            ..Default::default()
+        };
+        let report = harness::generate::generate_file(
+            registry.find(method)?,
+            objects,
+            &opts,
+            &out,
+            &Bar::new(method),
+        )?;
+        if !report.failures.is_empty() {
+            anyhow::bail!("demo: `{method}` failed on {:?}", report.failures);
+        }
+        all.push_str(
+            &std::fs::read_to_string(&out)
+                .with_context(|| format!("{}: cannot read", out.display()))?,
+        );
+    }
+    std::fs::write(grasps, all).with_context(|| format!("{}: cannot write", grasps.display()))
 }
 
 /// What a user makes of the results next: the tables and an HTML report of both

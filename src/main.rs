@@ -5,6 +5,7 @@ mod data;
 mod demo;
 mod eval;
 mod generate;
+mod ghop;
 mod hand;
 mod import;
 mod merge;
@@ -39,6 +40,8 @@ enum Command {
     Methods(generate::MethodsArgs),
     /// Read another method's or dataset's output as grasp records.
     Import(import::ImportArgs),
+    /// G-HOP model tools: `ghop info` prints parameter counts per module.
+    Ghop(ghop::GhopArgs),
     /// Hand tools: `hand export` writes a posed hand as OBJ, to look at it.
     Hand(hand::HandArgs),
     /// Tables (Markdown, LaTeX, CSV, JSON) or an HTML report from results folders.
@@ -66,6 +69,7 @@ fn main() {
         Command::Eval(a) => eval::run(a),
         Command::Demo(a) => demo::run(a),
         Command::Hand(a) => hand::run(a),
+        Command::Ghop(a) => ghop::run(a),
         Command::Generate(a) => generate::run(a),
         Command::Methods(a) => generate::methods(a),
         Command::Import(a) => import::run(a),

@@ -221,7 +221,9 @@ fn bad_commands_say_what_to_do() {
     let o = eval(&grasps, &dir.path().join("o"), &["--protocol", "nonsense"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
-        text(&o).contains("unknown protocol `nonsense`; available: strict, grasptta, obman, ghop"),
+        text(&o).contains(
+            "unknown protocol `nonsense`; available: strict, grasptta, obman, halo, oakink, ghop"
+        ),
         "{}",
         text(&o)
     );

@@ -54,8 +54,8 @@ fn html_report_renders_in_chromium() {
     assert_eq!(dom.matches("<table>").count(), 2, "tables");
     assert_eq!(
         dom.matches("<tr>").count(),
-        2 * (1 + 4),
-        "header + 4 methods per table"
+        2 * (1 + 6),
+        "header + 6 methods per table"
     );
     assert!(dom.matches("<svg").count() >= 4, "plots");
     assert!(dom.contains("data:image/png;base64,"), "contact map");

@@ -75,7 +75,7 @@ fn demo_results_in_every_format() {
     let h = rows.headers().unwrap().clone();
     let col = |name: &str| h.iter().position(|c| c == name).unwrap();
     let rows: Vec<csv::StringRecord> = rows.records().map(|r| r.unwrap()).collect();
-    assert_eq!(rows.len(), 8, "{csv_text}");
+    assert_eq!(rows.len(), 12, "2 protocols x 6 methods: {csv_text}");
     for (folder, protocol) in [(&strict, "strict"), (&legacy, "grasptta")] {
         for key in ["max_depth_cm", "volume_cm3", "displacement_cm"] {
             for (method, mean) in csv_means(&folder.join("grasps.csv"), key) {

@@ -13,7 +13,10 @@
 //! 3. **Fingers**: each finger closes base to tip: stage k turns joints k..3 together
 //!    towards their limits ([`MAX_FLEX_DEG`]) until a vertex of the moving part is
 //!    [`CONTACT_DEPTH`] in (steps then bisection on the angle), then joint k is kept.
-//! 4. **Refinement**: [`REFINE_STEPS`] Adam steps on rotation, translation and the 15
+//! 4. **Choice**: steps 1-3 are done for [`CANDIDATES`] approaches; the one whose
+//!    contacts best surround the object ([`Planner::surround`]: over 14 directions, the
+//!    worst best push of a contact along it) is kept, ties to the lower objective.
+//! 5. **Refinement**: [`REFINE_STEPS`] Adam steps on rotation, translation and the 15
 //!    flexion angles of G-HOP's refinement objective (cm^2): for each of the 6 contact
 //!    zones, the squared distance of its closest vertex when that is outside and within
 //!    5 cm (0 when a zone vertex is inside), plus [`PENETRATION_WEIGHT`] x the squared
@@ -60,6 +63,29 @@ pub const LR: [f64; 3] = [5e-4, 5e-3, 1e-2];
 pub const PENETRATION_WEIGHT: f64 = 1.0;
 /// Contact zones attract their closest vertex from at most this far (m).
 pub const ZONE_REACH: f64 = 0.05;
+/// Approaches tried per grasp; the best surrounding one is refined.
+pub const CANDIDATES: usize = 4;
+/// A vertex this close to the surface (m) is a contact for [`Planner::surround`].
+pub const SURROUND_CONTACT: f64 = 0.003;
+/// The directions [`Planner::surround`] checks: the 6 axes and 8 diagonals.
+pub const SURROUND_DIRECTIONS: [Vec3; 14] = [
+    [1.0, 0.0, 0.0],
+    [-1.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0],
+    [0.0, -1.0, 0.0],
+    [0.0, 0.0, 1.0],
+    [0.0, 0.0, -1.0],
+    [1.0, 1.0, 1.0],
+    [1.0, 1.0, -1.0],
+    [1.0, -1.0, 1.0],
+    [1.0, -1.0, -1.0],
+    [-1.0, 1.0, 1.0],
+    [-1.0, 1.0, -1.0],
+    [-1.0, -1.0, 1.0],
+    [-1.0, -1.0, -1.0],
+];
+/// Vertices outside the zones are looked at only this close to the surface, or inside.
+const NEAR: f64 = 0.01;
 /// Sign-grid cells along the object's longest side.
 const SIGN_GRID_CELLS: usize = 40;
 
@@ -81,6 +107,8 @@ pub struct HandFrame {
     pub zones: Vec<Vec<usize>>,
     /// For joint j (index j - 1): the vertices dominated by j or a joint below it.
     pub segments: Vec<Vec<usize>>,
+    /// Whether each vertex is in a contact zone.
+    pub in_zone: Vec<bool>,
     /// `below[j][k]`: joint k is j or below it.
     below: [[bool; N_JOINTS]; N_JOINTS],
 }
@@ -142,6 +170,11 @@ impl HandFrame {
             max_flex,
             zones: ZONE_NAMES.iter().map(|z| zone_vertices(hand, z)).collect(),
             segments,
+            in_zone: hand
+                .contact_zones
+                .iter()
+                .map(|&z| z != harness::hand::skinned::NO_ZONE)
+                .collect(),
             below,
         }
     }
@@ -196,7 +229,7 @@ impl HandFrame {
     ) -> bool {
         which
             .iter()
-            .any(|&i| field.at(self.vertex(posed, i)) < -depth)
+            .any(|&i| field.is_below(self.vertex(posed, i), -depth))
     }
 
     /// A record's hand for a configuration.
@@ -266,6 +299,8 @@ pub struct Plan {
     pub config: HandConfig,
     pub approach_point: Vec3,
     pub approach_normal: Vec3,
+    /// [`Planner::surround`] of the chosen candidate before refinement.
+    pub surround: f64,
     /// The objective after closing the fingers and after refinement (cm^2).
     pub objective_before: f64,
     pub objective_after: f64,
@@ -362,23 +397,63 @@ impl Planner {
         })
     }
 
-    /// The grasp of a seed.
+    /// The grasp of a seed: [`CANDIDATES`] approaches placed and closed, the one whose
+    /// contacts best surround the object ([`Planner::surround`]) refined.
     pub fn plan(&self, hand: &HandFrame, seed: u64) -> Plan {
         let mut rng = Rng::new(seed);
-        let (point, normal) = self.approach(&mut rng);
-        let roll_dir = self.roll(&mut rng, normal);
-        let mut config = self.place_palm(hand, point, normal, roll_dir);
-        self.close_fingers(hand, &mut config);
-        let objective_before = self.objective(hand, &config).total();
+        let mut best: Option<(f64, f64, Vec3, Vec3, HandConfig)> = None;
+        for _ in 0..CANDIDATES {
+            let (point, normal) = self.approach(&mut rng);
+            let roll_dir = self.roll(&mut rng, normal);
+            let mut config = self.place_palm(hand, point, normal, roll_dir);
+            self.close_fingers(hand, &mut config);
+            let score = self.surround(hand, &config);
+            let objective = self.objective(hand, &config).total();
+            let better = best
+                .as_ref()
+                .is_none_or(|b| (score, -objective) > (b.0, -b.1));
+            if better {
+                best = Some((score, objective, point, normal, config));
+            }
+        }
+        let (surround, objective_before, point, normal, config) = best.expect("candidates");
         let config = self.refine(hand, &config, REFINE_STEPS);
         let objective_after = self.objective(hand, &config).total();
         Plan {
             config,
             approach_point: point,
             approach_normal: normal,
+            surround,
             objective_before,
             objective_after,
         }
+    }
+
+    /// How well the contacts (vertices within [`SURROUND_CONTACT`] of the surface)
+    /// surround the object: over [`SURROUND_DIRECTIONS`], the smallest of the largest
+    /// component along the direction of a contact's push on the object (minus the
+    /// outward normal). Positive when the hand pushes the object from every side, so
+    /// that it holds against gravity along any axis; -1 without contacts.
+    pub fn surround(&self, hand: &HandFrame, cfg: &HandConfig) -> f64 {
+        let posed = hand.posed(cfg);
+        let mut best = [-1.0f64; SURROUND_DIRECTIONS.len()];
+        for i in 0..hand.hand.rig.v_template.len() {
+            let v = hand.vertex(&posed, i);
+            let Some((sd, c)) = self.field.closest_within(v, SURROUND_CONTACT) else {
+                continue;
+            };
+            let d = sd.abs();
+            if d < 1e-5 {
+                continue;
+            }
+            // The outward normal at c is (v - c)/d outside and (c - v)/d inside.
+            let push = scale(sub(c, v), sd.signum() / d);
+            for (b, dir) in best.iter_mut().zip(SURROUND_DIRECTIONS) {
+                let n = norm(dir);
+                *b = b.max(dot(push, dir) / n);
+            }
+        }
+        best.into_iter().fold(1.0, f64::min)
     }
 
     /// A surface point and outward normal with a clear approach.
@@ -565,7 +640,17 @@ impl Planner {
         let mut verts = vec![[0.0; 3]; n];
         for i in 0..n {
             verts[i] = hand.vertex(&posed, i);
-            dist[i] = self.field.closest_within(verts[i], ZONE_REACH);
+            // Zone vertices attract from ZONE_REACH; the others only count inside, and
+            // a deep one (rare) is found by the pruned test first.
+            dist[i] = if hand.in_zone[i] {
+                self.field.closest_within(verts[i], ZONE_REACH)
+            } else {
+                self.field.closest_within(verts[i], NEAR).or_else(|| {
+                    self.field
+                        .is_below(verts[i], -NEAR)
+                        .then(|| self.field.closest(verts[i]))
+                })
+            };
         }
         // dE/dv per vertex (cm^2 per m).
         let mut grads: Vec<(usize, Vec3)> = Vec::new();
@@ -669,8 +754,8 @@ impl Planner {
                 }] * decay;
                 delta[k] = -lr * mh / (vh.sqrt() + eps);
             }
-            for c in 0..3 {
-                cfg.transl[c] += delta[c];
+            for (t, d) in cfg.transl.iter_mut().zip(&delta) {
+                *t += d;
             }
             let r = Pose::rotation_from_axis_angle([delta[3], delta[4], delta[5]]);
             // Rotating about the wrist keeps `transl`: MANO rotates about the root joint.
@@ -720,6 +805,7 @@ impl Prepared for Planner {
             serde_json::json!({
                 "approach_point": plan.approach_point,
                 "approach_normal": plan.approach_normal,
+                "surround": plan.surround,
                 "objective_before": plan.objective_before,
                 "objective_after": plan.objective_after,
             }),

@@ -225,7 +225,10 @@ fn ho3d_meta(proto: u8, pose_len: usize, with_trans: bool) -> Vec<u8> {
         ("objRot", Py::Arr("f8", vec![3, 1], vec![0.3, -1.2, 0.5])),
         ("objName", Py::Str("006_mustard_bottle")),
         ("objLabel", Py::Int(5)),
-        ("camMat", arr(&[614.0, 0.0, 320.0, 0.0, 614.0, 240.0, 0.0, 0.0, 1.0])),
+        (
+            "camMat",
+            arr(&[614.0, 0.0, 320.0, 0.0, 614.0, 240.0, 0.0, 0.0, 1.0]),
+        ),
         ("handJoints3D", Py::Arr("f4", vec![21, 3], vec![0.0; 63])),
     ];
     if with_trans {
@@ -247,6 +250,7 @@ fn ho3d_frames_records_and_skips() {
     write(&train.join("0004.pkl"), &ho3d_meta(4, 45, true));
     let eval = Pickler::new(2).dict(&[
         ("handJoints3D", arr(&[0.0, 0.0, -0.5])),
+        ("handPose", Py::None),
         ("handBoundingBox", arr(&[1.0, 2.0, 3.0, 4.0])),
         ("objRot", arr(&[0.0, 0.0, 0.1])),
         ("objTrans", arr(&[0.0, 0.0, -0.5])),
@@ -254,7 +258,10 @@ fn ho3d_frames_records_and_skips() {
     ]);
     write(&root.join("evaluation/SM1/meta/0000.pkl"), &eval);
 
-    let got = adapter("ho3d").unwrap().import(&root, &opts(dir.path())).unwrap();
+    let got = adapter("ho3d")
+        .unwrap()
+        .import(&root, &opts(dir.path()))
+        .unwrap();
     let ids: Vec<&str> = got.records.iter().map(|r| r.id.as_str()).collect();
     assert_eq!(ids, ["ho3d/train/ABF10/0000", "ho3d/train/ABF10/0001"]);
     assert!(got.objects.is_empty());
@@ -274,7 +281,11 @@ fn ho3d_frames_records_and_skips() {
         let want = mul(&rodrigues([0.3, -1.2, 0.5]), v);
         let want = [want[0] + 0.05, want[1] + 0.01, want[2] - 0.55];
         let pose = rec.pose().unwrap();
-        assert!(close(pose.apply(v), want, 1e-12), "{:?} {want:?}", pose.apply(v));
+        assert!(
+            close(pose.apply(v), want, 1e-12),
+            "{:?} {want:?}",
+            pose.apply(v)
+        );
     }
     let reason = |name: &str| -> String {
         let (_, why) = got
@@ -336,9 +347,18 @@ fn obman_frames_follow_its_loader() {
     let root = dir.path().join("obman");
     let s = 0.15;
     let (r, t, a) = obman_affine(s);
-    write(&root.join("test/meta/00000000.pkl"), &obman_meta(&a, s, true));
-    write(&root.join("test/meta/00000001.pkl"), &obman_meta(&a, 0.2, true));
-    write(&root.join("test/meta/00000002.pkl"), &obman_meta(&a, s, false));
+    write(
+        &root.join("test/meta/00000000.pkl"),
+        &obman_meta(&a, s, true),
+    );
+    write(
+        &root.join("test/meta/00000001.pkl"),
+        &obman_meta(&a, 0.2, true),
+    );
+    write(
+        &root.join("test/meta/00000002.pkl"),
+        &obman_meta(&a, s, false),
+    );
     let shapenet = dir.path().join("ShapeNetCore.v2");
     let obman = baselines::adapters::obman::ObMan {
         shapenet_root: Some(shapenet.clone()),
@@ -353,12 +373,17 @@ fn obman_frames_follow_its_loader() {
     let obj = &got.objects[0];
     assert_eq!(obj.id, rec.object);
     assert_eq!(obj.scale, s);
-    assert_eq!(obj.mesh, shapenet.join("02876657/abc123/models/model_normalized.obj"));
+    assert_eq!(
+        obj.mesh,
+        shapenet.join("02876657/abc123/models/model_normalized.obj")
+    );
 
     // obman.py: cam_extr[:3, :3] @ (affine_transform @ [v, 1]); the record: pose(scale v).
     let af = |v: [f64; 3]| -> [f64; 3] {
         let a32: Vec<f64> = a.iter().map(|&x| x as f32 as f64).collect();
-        let w = [0, 1, 2].map(|i| a32[4 * i] * v[0] + a32[4 * i + 1] * v[1] + a32[4 * i + 2] * v[2] + a32[4 * i + 3]);
+        let w = [0, 1, 2].map(|i| {
+            a32[4 * i] * v[0] + a32[4 * i + 1] * v[1] + a32[4 * i + 2] * v[2] + a32[4 * i + 3]
+        });
         [w[0], -w[1], -w[2]]
     };
     let v = [0.2, -0.4, 0.3];
@@ -375,8 +400,15 @@ fn obman_frames_follow_its_loader() {
     let tr = h.transl.as_ref().unwrap();
     let root_rec = [j0[0] + tr[0], j0[1] + tr[1], j0[2] + tr[2]];
     let ht = [0.03, -0.02, 0.08];
-    let root_src = af([(j0[0] + ht[0]) / s, (j0[1] + ht[1]) / s, (j0[2] + ht[2]) / s]);
-    assert!(close(root_rec, root_src, 1e-6), "{root_rec:?} vs {root_src:?}");
+    let root_src = af([
+        (j0[0] + ht[0]) / s,
+        (j0[1] + ht[1]) / s,
+        (j0[2] + ht[2]) / s,
+    ]);
+    assert!(
+        close(root_rec, root_src, 1e-6),
+        "{root_rec:?} vs {root_src:?}"
+    );
     let g = h.global_orient.as_ref().unwrap();
     let rg_rec = rodrigues([g[0], g[1], g[2]]);
     let rg_src = rodrigues([-0.06, -0.04, -0.02]);
@@ -391,8 +423,19 @@ fn obman_frames_follow_its_loader() {
     assert_eq!(h.hand_pose.as_ref().unwrap().len(), 45);
 
     assert_eq!(got.skipped.len(), 2, "{:?}", got.skipped);
-    let why = |n: &str| got.skipped.iter().find(|(p, _)| p.ends_with(n)).unwrap().1.clone();
-    assert!(why("00000001.pkl").contains("key `obj_scale`"), "{}", why("00000001.pkl"));
+    let why = |n: &str| {
+        got.skipped
+            .iter()
+            .find(|(p, _)| p.ends_with(n))
+            .unwrap()
+            .1
+            .clone()
+    };
+    assert!(
+        why("00000001.pkl").contains("key `obj_scale`"),
+        "{}",
+        why("00000001.pkl")
+    );
     assert!(why("00000002.pkl").contains("key `hand_pose` is missing"));
 }
 
@@ -425,7 +468,10 @@ fn ghop_official_samples_and_scores() {
     std::fs::remove_file(out.join("025_mug_s02_oObj.obj")).unwrap();
     write(&out.join("025_mug_metric.json"), b"[0.75, 0.5, 0.1]");
 
-    let got = adapter("ghop-official").unwrap().import(&out, &opts(dir.path())).unwrap();
+    let got = adapter("ghop-official")
+        .unwrap()
+        .import(&out, &opts(dir.path()))
+        .unwrap();
     let ids: Vec<&str> = got.records.iter().map(|r| r.id.as_str()).collect();
     assert_eq!(ids, ["ghop/025_mug_s00", "ghop/025_mug_s01"]);
     let r0 = &got.records[0];
@@ -442,8 +488,15 @@ fn ghop_official_samples_and_scores() {
     assert_eq!(got.objects.len(), 2);
     assert_eq!(got.objects[0].mesh, out.join("025_mug_s00_oObj.obj"));
     assert_eq!(got.objects[0].id, r0.object);
-    let why = |n: &str| got.skipped.iter().find(|(p, _)| p.ends_with(n)).map(|x| x.1.clone());
-    assert!(why("025_mug_s01_para.pkl").unwrap().contains("truncated or corrupt"));
+    let why = |n: &str| {
+        got.skipped
+            .iter()
+            .find(|(p, _)| p.ends_with(n))
+            .map(|x| x.1.clone())
+    };
+    assert!(why("025_mug_s01_para.pkl")
+        .unwrap()
+        .contains("truncated or corrupt"));
     assert!(why("025_mug_s02_oHand.obj").unwrap().contains("_oObj.obj"));
 }
 

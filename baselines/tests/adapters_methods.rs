@@ -12,6 +12,11 @@ use harness::mesh::Vec3;
 use harness::pose::Pose;
 use serde_json::{json, Value};
 
+/// The harness's MANO-structured random model and its numpy-style `.npz` writer.
+#[allow(dead_code)]
+#[path = "../../harness/tests/common/mano_fixture.rs"]
+mod mano_fixture;
+
 // ---------------------------------------------------------------- helpers
 
 /// A small deterministic generator (numbers in [0, 1)), standing in for np.random.
@@ -399,6 +404,53 @@ fn grasptta_needs_manos_components() {
             err.contains("GRASPBENCH_MANO_DIR") && err.contains("PCA"),
             "{err}"
         );
+    }
+}
+
+#[test]
+fn grasptta_with_a_mano_npz_scores_the_scripts_hand() {
+    // A MANO-structured model (random contents) as MANO_RIGHT.npz, hands_components in
+    // Fortran order as numpy may store it.
+    let mano_dir = tempfile::tempdir().unwrap();
+    let arrays = mano_fixture::random_model(11);
+    mano_fixture::write_npz_with(
+        &mano_dir.path().join("MANO_RIGHT.npz"),
+        &arrays,
+        &["hands_components"],
+    );
+    let pca = ManoPca::load(mano_dir.path()).unwrap();
+    let (_, c) = &arrays["hands_components"];
+    for i in 0..45 {
+        for j in 0..45 {
+            assert_eq!(pca.components[i][j], c[i * 45 + j], "component {i}, {j}");
+        }
+    }
+    let model = harness::hand::mano::load(mano_dir.path(), Side::Right).unwrap();
+
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = Rng(12);
+    let grasps: Vec<TtaGrasp> = (0..3).map(|_| draw_grasp(&mut rng)).collect();
+    write_json(dir.path(), "obj_id_35.json", &tta_json(&grasps));
+    let got = GraspTta::with_mano(pca.clone())
+        .import(dir.path(), &opts(dir.path()))
+        .unwrap();
+    assert_eq!(got.records.len(), 3);
+    for (k, (g, rec)) in grasps.iter().zip(&got.records).enumerate() {
+        assert_eq!(rec.object, "ycb/035_power_drill");
+        let p = &g.params;
+        // The fork's forward: c @ hands_components, zero mean, its own zero betas; then F.
+        let mut pose: Vec<f64> = p[10..13].to_vec();
+        pose.extend((0..45).map(|j| (0..45).map(|i| p[13 + i] * c[i * 45 + j]).sum::<f64>()));
+        let pose: [f64; 48] = pose.try_into().unwrap();
+        let script: Vec<Vec3> = pose_rig(&model.rig, &pose, &[0.0; 10], [p[58], p[59], p[60]])
+            .vertices
+            .into_iter()
+            .map(|v| mat_vec(&CAM_EXTR, v))
+            .collect();
+        // The record through the harness's own MANO hand (flat_hand_mean, betas, transl).
+        let ours = model.build(&rec.hand).unwrap().vertices;
+        let d = max_diff(&script, &ours);
+        assert!(d < 1e-9, "grasp {k}: hand off by {d}");
     }
 }
 

@@ -128,6 +128,75 @@ fn random_grasps_touch_less_often_than_heuristic_ones() {
     assert_eq!(h, 1.0);
 }
 
+/// The planner's own posing (and its axis-angle output) is the harness's: the
+/// record's hand built by the harness has the vertices the planner planned with.
+#[test]
+fn planner_posing_matches_the_harness() {
+    use baselines::heuristic::HandConfig;
+    use baselines::random::Rng;
+    for side in [Side::Right, Side::Left] {
+        let hand = frame(side);
+        let mut rng = Rng::new(5);
+        for _ in 0..4 {
+            let mut flex = [0.0; 15];
+            for (j, f) in flex.iter_mut().enumerate() {
+                *f = rng.range(hand.min_flex[j], hand.max_flex[j]);
+            }
+            let cfg = HandConfig::with_palm_at(hand, rng.rotation(), [0.01, 0.02, -0.03], flex);
+            let built = open::hand(side).build(&hand.spec(&cfg, "open")).unwrap();
+            let posed = hand.posed(&cfg);
+            for (i, v) in built.vertices.iter().enumerate() {
+                let w = hand.vertex(&posed, i);
+                let err = (0..3).map(|c| (v[c] - w[c]).abs()).fold(0.0, f64::max);
+                assert!(err < 1e-9, "{side:?} vertex {i}: {err}");
+            }
+        }
+    }
+}
+
+/// `generate_file` writes the same bytes whatever the thread count, and `mano`
+/// records carry the same pose.
+#[test]
+fn generated_files_do_not_depend_on_threads() {
+    use harness::generate::generate_file;
+    use harness::pipeline::Quiet;
+    let dir = tempfile::tempdir().unwrap();
+    let objects = ObjectSet::from_meshes("two", vec![("box".into(), Builtin::Box.mesh())]).unwrap();
+    let mut files = Vec::new();
+    for threads in [1, 2] {
+        let out = dir.path().join(format!("{threads}.jsonl"));
+        let opts = GenerateOptions {
+            n: 3,
+            threads,
+            ..GenerateOptions::default()
+        };
+        let rep = generate_file(&Heuristic, &objects, &opts, &out, &Quiet).unwrap();
+        assert_eq!(rep.written, 3);
+        files.push(std::fs::read_to_string(out).unwrap());
+    }
+    assert_eq!(files[0], files[1]);
+    let mano = grasps_with(&Heuristic, Builtin::Box, "mano");
+    let open = grasps_with(&Heuristic, Builtin::Box, "open");
+    assert_eq!(mano.hand.model, "mano");
+    assert_eq!(mano.hand.hand_pose, open.hand.hand_pose);
+}
+
+fn grasps_with(g: &dyn GraspGenerator, b: Builtin, model: &str) -> GraspRecord {
+    let spec = spec_of(b);
+    let mesh = spec.load().unwrap();
+    let prepared = g
+        .prepare(&Target {
+            spec: &spec,
+            mesh: &mesh,
+        })
+        .unwrap();
+    let opts = GenerateOptions {
+        hand_model: model.into(),
+        ..GenerateOptions::default()
+    };
+    prepared.grasp(0, 11, &opts).unwrap()
+}
+
 /// Quality and speed on the built-in primitives (run in release with `--ignored
 /// --nocapture`).
 #[test]
@@ -148,5 +217,76 @@ fn measure_heuristic_on_primitives() {
             dt / recs.len() as f64,
             depth * 1000.0
         );
+    }
+}
+
+/// The protocols' figures for `heuristic` and `random` on the built-in primitives (run in
+/// release with `--ignored --nocapture`).
+#[test]
+#[ignore]
+fn measure_protocols_on_primitives() {
+    use harness::evaluate::EvalOptions;
+    use harness::generate::generate_file;
+    use harness::pipeline::{run, Quiet, RunOptions};
+    let dir = tempfile::tempdir().unwrap();
+    let objects =
+        ObjectSet::open(&std::env::var("OBJECTS").unwrap_or_else(|_| "builtin:primitives".into()))
+            .unwrap();
+    let methods = std::env::var("METHODS").unwrap_or_else(|_| "heuristic,random".into());
+    let n: usize = std::env::var("N")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(8);
+    for g in [&Heuristic as &dyn GraspGenerator, &RandomGrasps] {
+        if !methods.split(',').any(|m| m == g.name()) {
+            continue;
+        }
+        let out = dir.path().join(format!("{}.jsonl", g.name()));
+        let opts = GenerateOptions {
+            n,
+            threads: 1,
+            ..GenerateOptions::default()
+        };
+        let t = Instant::now();
+        let rep = generate_file(g, &objects, &opts, &out, &Quiet).unwrap();
+        let dt = t.elapsed().as_secs_f64();
+        println!(
+            "{}: {} grasps in {dt:.2} s ({:.1} grasps/s, 1 thread), {} failures",
+            g.name(),
+            rep.written,
+            rep.written as f64 / dt,
+            rep.failures.len()
+        );
+        for protocol in ["grasptta", "strict"] {
+            let p = harness::protocol::by_name(protocol).unwrap();
+            let res = run(
+                &objects,
+                &out,
+                &std::env::var("KEEP")
+                    .map(std::path::PathBuf::from)
+                    .unwrap_or_else(|_| dir.path().to_path_buf())
+                    .join(format!("{}-{protocol}", g.name())),
+                p,
+                EvalOptions::default(),
+                &RunOptions {
+                    threads: 2,
+                    shard: None,
+                },
+                &Quiet,
+            )
+            .unwrap();
+            for (m, s) in &res.summary.methods {
+                let figs: Vec<String> = s
+                    .figures
+                    .iter()
+                    .map(|(k, v)| format!("{k}={:.3}", v.mean.unwrap_or(f64::NAN)))
+                    .collect();
+                println!("  {protocol} {m}: n={} {}", s.n_grasps, figs.join(" "));
+            }
+        }
+        if std::env::var("KEEP").is_ok() {
+            let keep = std::env::var("KEEP").unwrap();
+            std::fs::copy(&out, format!("{keep}/{}.jsonl", g.name())).unwrap();
+        }
     }
 }

@@ -121,6 +121,32 @@ impl SignedDistance {
         }
     }
 
+    /// Whether the signed distance at `p` is below `level` (m, at most 0): as
+    /// `self.at(p) < level`, but a point farther from the surface than `-level` and
+    /// than the sign grid's cells are wide is decided without an exact distance.
+    pub fn is_below(&self, p: Vec3, level: f64) -> bool {
+        let band = match &self.grid {
+            Some(g) => (-level).max(g.cell),
+            None => return self.at(p) < level,
+        };
+        let q = to_parry(p);
+        match self
+            .tri
+            .project_local_point_with_max_dist(q, false, band as f32)
+        {
+            Some(proj) => {
+                let d = (proj.point - q).length() as f64;
+                if d <= band {
+                    return self.inside(p, d) && -d < level;
+                }
+                self.inside(p, d)
+            }
+            // Farther than `band` >= -level: below exactly when inside, and the grid's
+            // nearest centre (at most 0.87 cells away) is on the same side.
+            None => self.inside(p, band + 2e-6),
+        }
+    }
+
     /// Signed distance at `p` and the closest surface point.
     pub fn closest(&self, p: Vec3) -> (f64, Vec3) {
         let q = to_parry(p);

@@ -358,13 +358,14 @@ fn an_open_hand_grasp_scores_under_every_protocol() {
         let cache = sim::DecompositionCache::disabled();
         let ev = Evaluator::new(&sphere, protocol, options, cache, &warn);
         let f = ev.evaluate(&record, &HandContext::default()).unwrap();
-        // Placed 1.5 mm into the sphere (radius 4 cm) and touching it.
+        // Placed 1.5 mm into the sphere (radius 4 cm) and touching it; a depth to the
+        // nearest object vertex (oakink) is at least that.
         let depth = f.max_depth_cm;
-        assert!(
-            (depth - 0.15).abs() < 0.005,
-            "{}: {depth} cm",
-            protocol.name
-        );
+        let ok = match protocol.depth {
+            harness::protocol::DepthRule::Surface => (depth - 0.15).abs() < 0.005,
+            harness::protocol::DepthRule::NearestVertex => depth > 0.145,
+        };
+        assert!(ok, "{}: {depth} cm", protocol.name);
         assert!(f.contact, "{}", protocol.name);
     }
 }

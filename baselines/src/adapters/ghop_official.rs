@@ -42,14 +42,22 @@ impl Adapter for GhopOfficial {
     fn import(&self, path: &Path, opts: &ImportOptions) -> Result<Imported> {
         let method = opts.method.clone().unwrap_or_else(|| "ghop".into());
         if !path.is_dir() {
-            return Err(Error::file(path, "not a folder (give grasp_syn.py's save_dir)"));
+            return Err(Error::file(
+                path,
+                "not a folder (give grasp_syn.py's save_dir)",
+            ));
         }
         let mut samples = vec![];
         let entries =
             std::fs::read_dir(path).map_err(|e| Error::file(path, format!("cannot list: {e}")))?;
         for entry in entries {
-            let p = entry.map_err(|e| Error::file(path, format!("cannot list: {e}")))?.path();
-            let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            let p = entry
+                .map_err(|e| Error::file(path, format!("cannot list: {e}")))?
+                .path();
+            let name = p
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
             if let Some(prefix) = name.strip_suffix("_oHand.obj") {
                 if let Some((index, s)) = split_prefix(prefix) {
                     samples.push((index.to_string(), s, prefix.to_string()));
@@ -65,7 +73,8 @@ impl Adapter for GhopOfficial {
             let hand = path.join(format!("{prefix}_oHand.obj"));
             let obj = path.join(format!("{prefix}_oObj.obj"));
             if !obj.is_file() {
-                out.skipped.push((hand, format!("no {prefix}_oObj.obj next to it")));
+                out.skipped
+                    .push((hand, format!("no {prefix}_oObj.obj next to it")));
                 continue;
             }
             let mut meta = json!({"source": "ghop-official", "index": index, "sample": s,
@@ -82,7 +91,8 @@ impl Adapter for GhopOfficial {
                     }
                     Err(why) => {
                         meta["para_error"] = json!(why.clone());
-                        out.skipped.push((para_file, format!("{why} (the record is kept, without hA)")));
+                        out.skipped
+                            .push((para_file, format!("{why} (the record is kept, without hA)")));
                     }
                 }
             }
@@ -158,7 +168,8 @@ fn metric(dir: &Path, index: &str, s: u64) -> std::result::Result<Option<f64>, (
     else {
         return Ok(None);
     };
-    let text = std::fs::read_to_string(&file).map_err(|e| (file.clone(), format!("cannot read: {e}")))?;
+    let text =
+        std::fs::read_to_string(&file).map_err(|e| (file.clone(), format!("cannot read: {e}")))?;
     let list: Vec<f64> = serde_json::from_str(&text)
         .map_err(|e| (file.clone(), format!("not a JSON list of numbers: {e}")))?;
     match list.get(s as usize) {

@@ -44,9 +44,10 @@ impl Adapter for Ho3d {
         let files = meta_files(path)?;
         let mut out = Imported::default();
         for file in files {
-            match pickle::read(&file).map_err(|e| e.to_string()).and_then(|top| {
-                frame(&top, &file, &method)
-            }) {
+            match pickle::read(&file)
+                .map_err(|e| e.to_string())
+                .and_then(|top| frame(&top, &file, &method))
+            {
                 Ok(rec) => out.records.push(rec),
                 Err(why) => out.skipped.push((file, why)),
             }
@@ -67,7 +68,9 @@ fn frame(top: &PyValue, file: &Path, method: &str) -> std::result::Result<GraspR
         } else {
             ""
         };
-        return Err(format!("no hand annotation: key `handPose` is absent or None{what}"));
+        return Err(format!(
+            "no hand annotation: key `handPose` is absent or None{what}"
+        ));
     }
     if !present("objRot") {
         return Err("no object annotation: key `objRot` is absent or None".into());
@@ -112,7 +115,10 @@ fn frame(top: &PyValue, file: &Path, method: &str) -> std::result::Result<GraspR
 /// `<prefix>/<split>/<SEQ>/<FRAME>` from `.../<split>/<SEQ>/meta/<FRAME>.pkl` (the split
 /// only when it is one of HO3D's/ObMan's split names).
 pub(super) fn frame_id(prefix: &str, file: &Path) -> String {
-    let stem = file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let stem = file
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let mut parts = vec![stem];
     let meta_dir = file.parent();
     if let Some(seq) = meta_dir.and_then(Path::parent) {
@@ -172,7 +178,9 @@ fn walk(dir: &Path, depth: usize, out: &mut Vec<PathBuf>) -> std::io::Result<()>
 
 /// The numbers under `key`, exactly `n` of them and finite.
 pub(super) fn numbers(top: &PyValue, key: &str, n: usize) -> std::result::Result<Vec<f64>, String> {
-    let v = top.get(key).ok_or_else(|| format!("key `{key}` is missing"))?;
+    let v = top
+        .get(key)
+        .ok_or_else(|| format!("key `{key}` is missing"))?;
     let xs = v.numbers().map_err(|e| format!("key `{key}`: {e}"))?;
     if xs.len() != n {
         return Err(format!("key `{key}` has {} values, expected {n}", xs.len()));
@@ -185,6 +193,8 @@ pub(super) fn numbers(top: &PyValue, key: &str, n: usize) -> std::result::Result
 
 /// The string under `key`.
 pub(super) fn text(top: &PyValue, key: &str) -> std::result::Result<String, String> {
-    let v = top.get(key).ok_or_else(|| format!("key `{key}` is missing"))?;
+    let v = top
+        .get(key)
+        .ok_or_else(|| format!("key `{key}` is missing"))?;
     v.text().map_err(|e| format!("key `{key}` {e}"))
 }

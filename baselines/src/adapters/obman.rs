@@ -138,7 +138,7 @@ impl ObMan {
         let s = match top.get("obj_scale") {
             Some(v) => {
                 let s = v.number().map_err(|e| format!("key `obj_scale` {e}"))?;
-                if !(s > 0.0) || ((s - s_affine) / s).abs() > 1e-3 {
+                if s.is_nan() || s <= 0.0 || ((s - s_affine) / s).abs() > 1e-3 {
                     return Err(format!(
                         "key `obj_scale` is {s} but `affine_transform` scales by {s_affine}"
                     ));
@@ -167,7 +167,10 @@ impl ObMan {
             (Some(root), _) => root.join(&relative),
             (None, Some(p)) => {
                 let p = p.text().map_err(|e| format!("key `obj_path` {e}"))?;
-                PathBuf::from(p.strip_suffix(".pkl").map_or(p.clone(), |s| format!("{s}.obj")))
+                PathBuf::from(
+                    p.strip_suffix(".pkl")
+                        .map_or(p.clone(), |s| format!("{s}.obj")),
+                )
             }
             (None, None) => PathBuf::from("ShapeNetCore.v2").join(&relative),
         };
@@ -218,7 +221,8 @@ fn ids(top: &PyValue) -> std::result::Result<(String, String), String> {
     if let (Some(_), Some(_)) = (top.get("class_id"), top.get("sample_id")) {
         return Ok((text(top, "class_id")?, text(top, "sample_id")?));
     }
-    let p = text(top, "obj_path").map_err(|e| format!("{e} (and `class_id`/`sample_id` are missing)"))?;
+    let p = text(top, "obj_path")
+        .map_err(|e| format!("{e} (and `class_id`/`sample_id` are missing)"))?;
     let parts: Vec<&str> = p.split('/').collect();
     match parts.iter().position(|s| *s == "ShapeNetCore.v2") {
         Some(i) if parts.len() > i + 2 => Ok((parts[i + 1].into(), parts[i + 2].into())),
@@ -231,7 +235,8 @@ fn ids(top: &PyValue) -> std::result::Result<(String, String), String> {
 type M3 = [[f64; 3]; 3];
 
 fn det3(a: &M3) -> f64 {
-    a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+    a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+        - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
         + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
 }
 

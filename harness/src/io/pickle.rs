@@ -188,7 +188,8 @@ fn convert(v: &Value) -> PyValue {
         Value::Bool(b) => PyValue::Bool(*b),
         Value::Int(i) => PyValue::Int(*i),
         Value::BigInt(i) => PyValue::Invalid(format!("the integer {i} is too large")),
-        Value::Float(x) => PyValue::Float(*x),
+        // BINFLOAT is big-endian; repugnant-pickle 0.0.1 reads it little-endian.
+        Value::Float(x) => PyValue::Float(f64::from_bits(x.to_bits().swap_bytes())),
         Value::String(s) => PyValue::Str(s.to_string()),
         Value::Bytes(b) => PyValue::Bytes(b.to_vec()),
         Value::RawNum(op) => raw_number(op),

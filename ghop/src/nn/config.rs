@@ -1,0 +1,251 @@
+//! Every size of the G-HOP networks, with the official preset (the released weights) and
+//! a small preset that trains on a 2-core CPU. Serialisable to JSON (shipped next to
+//! trained weights so that they can be rebuilt exactly).
+
+use serde::{Deserialize, Serialize};
+
+/// How the UNet down/up-samples between levels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Resample {
+    /// Stride 2 along all three axes / x2 nearest along all three (G-HOP: `legacy_unet: False`).
+    Isotropic,
+    /// Stride (1, 2, 2) / x(1, 2, 2) nearest: SDFusion's legacy 3D UNet (`legacy_unet: True`).
+    Anisotropic,
+}
+
+/// Activation before the VQ-VAE encoder's / decoder's `conv_out`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OutActivation {
+    /// Exact (erf) GELU, the official choice (`activ: gelu`).
+    Gelu,
+    /// x * sigmoid(x).
+    Swish,
+}
+
+/// The denoising 3D UNet (SDFusion / latent-diffusion `UNet3DModel` with spatial
+/// transformers), `glide_model.*` in the checkpoint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct UNetConfig {
+    /// Input channels: 3 latent object channels + 20 skeletal-distance channels.
+    pub in_channels: usize,
+    /// Output channels (epsilon prediction, same layout as the input).
+    pub out_channels: usize,
+    /// Spatial side of the grid the network runs on (16 officially); informational, the
+    /// network is fully convolutional but the side must be divisible by 2^(levels-1).
+    pub grid_size: usize,
+    /// Base channel count.
+    pub model_channels: usize,
+    /// Channel multiplier per level; one downsampling between consecutive levels.
+    pub channel_mult: Vec<usize>,
+    /// Residual blocks per level on the way down (the way up has one more).
+    pub num_res_blocks: usize,
+    /// Downsampling factors (1, 2, 4, ...) at which a spatial transformer follows each
+    /// residual block. The middle block always has one.
+    pub attention_resolutions: Vec<usize>,
+    /// Channels per attention head (heads = channels / head_channels).
+    pub num_head_channels: usize,
+    /// Dropout in the residual blocks (training only).
+    pub dropout: f64,
+    /// Dimension of the cross-attention context token(s).
+    pub context_dim: usize,
+    /// Basic transformer blocks per spatial transformer.
+    pub transformer_depth: usize,
+    /// Feed-forward (GEGLU) width multiplier.
+    pub ff_mult: usize,
+    /// FiLM-like conditioning: GroupNorm(h) * (1 + scale) + shift.
+    pub use_scale_shift_norm: bool,
+    /// Down/up-sampling geometry.
+    pub resample: Resample,
+    /// Width of the sinusoidal timestep embedding (model_channels officially).
+    pub time_sinusoid_dim: usize,
+    /// Width of the timestep MLP (4 * model_channels officially).
+    pub time_embed_dim: usize,
+    /// Groups of every GroupNorm (32 officially).
+    pub norm_groups: usize,
+    /// Epsilon of the residual blocks' and output GroupNorms (torch default 1e-5).
+    pub norm_eps: f64,
+    /// Epsilon of the spatial transformers' input GroupNorm (1e-6 in the official code).
+    pub transformer_norm_eps: f64,
+    /// Epsilon of the transformer LayerNorms (torch default 1e-5).
+    pub layer_norm_eps: f64,
+}
+
+/// The first-stage VQ-VAE (taming-transformers `VQModel` in 3D), `ae.model.*`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VqVaeConfig {
+    /// Channels of the encoded grid (1: the object SDF).
+    pub in_channels: usize,
+    /// Channels of the decoded grid.
+    pub out_ch: usize,
+    /// Side of the input grid (64).
+    pub resolution: usize,
+    /// Base channel count.
+    pub ch: usize,
+    /// Channel multiplier per level; x2 downsampling between consecutive levels.
+    pub ch_mult: Vec<usize>,
+    /// Residual blocks per level (encoder and decoder alike, as in G-HOP's fork).
+    pub num_res_blocks: usize,
+    /// Resolutions (sides) with attention after each residual block; empty officially.
+    pub attn_resolutions: Vec<usize>,
+    /// Whether the middle has the single-head attention block between its two residual
+    /// blocks (true officially; the small preset drops it to keep CPU training cheap).
+    pub mid_attention: bool,
+    /// Dropout in the residual blocks (0 officially).
+    pub dropout: f64,
+    /// Encoder output / decoder input channels.
+    pub z_channels: usize,
+    /// Codebook vector dimension (quant_conv maps z_channels -> embed_dim).
+    pub embed_dim: usize,
+    /// Codebook size.
+    pub n_embed: usize,
+    /// Encoder emits 2 * z_channels (mean and log-variance) when true.
+    pub double_z: bool,
+    /// Strided-conv downsampling / conv after nearest upsampling (else average pool /
+    /// plain nearest upsampling).
+    pub resamp_with_conv: bool,
+    /// GroupNorm epsilon (1e-6). Groups follow the official rule: 32, or channels/4 when
+    /// channels <= 32, or 30 when 32 does not divide the channels.
+    pub norm_eps: f64,
+    /// Activation before `conv_out`.
+    pub out_activation: OutActivation,
+    /// Commitment weight of the quantiser loss.
+    pub beta: f64,
+}
+
+/// Both G-HOP networks.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GhopConfig {
+    /// The denoiser.
+    pub unet: UNetConfig,
+    /// The first stage; `None` would mean the object channels are given directly at 16^3
+    /// (both presets have one).
+    pub vqvae: Option<VqVaeConfig>,
+}
+
+impl UNetConfig {
+    /// The released G-HOP denoiser (~47.3M parameters).
+    pub fn official() -> Self {
+        Self {
+            in_channels: 23,
+            out_channels: 23,
+            grid_size: 16,
+            model_channels: 64,
+            channel_mult: vec![1, 2, 3],
+            num_res_blocks: 3,
+            attention_resolutions: vec![4, 2],
+            num_head_channels: 64,
+            dropout: 0.1,
+            context_dim: 768,
+            transformer_depth: 1,
+            ff_mult: 4,
+            use_scale_shift_norm: true,
+            resample: Resample::Isotropic,
+            time_sinusoid_dim: 64,
+            time_embed_dim: 256,
+            norm_groups: 32,
+            norm_eps: 1e-5,
+            transformer_norm_eps: 1e-6,
+            layer_norm_eps: 1e-5,
+        }
+    }
+
+    /// A CPU-trainable denoiser: 32 base channels, two levels (16^3, 8^3), one residual
+    /// block per level, a transformer at 8^3 and in the middle, 384-d context
+    /// (all-MiniLM-L6-v2 sentence embeddings), GroupNorm(8).
+    pub fn small() -> Self {
+        Self {
+            in_channels: 23,
+            out_channels: 23,
+            grid_size: 16,
+            model_channels: 32,
+            channel_mult: vec![1, 2],
+            num_res_blocks: 1,
+            attention_resolutions: vec![2],
+            num_head_channels: 32,
+            dropout: 0.1,
+            context_dim: 384,
+            transformer_depth: 1,
+            ff_mult: 4,
+            use_scale_shift_norm: true,
+            resample: Resample::Isotropic,
+            time_sinusoid_dim: 32,
+            time_embed_dim: 128,
+            norm_groups: 8,
+            norm_eps: 1e-5,
+            transformer_norm_eps: 1e-6,
+            layer_norm_eps: 1e-5,
+        }
+    }
+}
+
+impl VqVaeConfig {
+    /// The released first stage (`vq-f4`, ~26.3M parameters): 64^3 x 1 -> 16^3 x 3.
+    pub fn official() -> Self {
+        Self {
+            in_channels: 1,
+            out_ch: 1,
+            resolution: 64,
+            ch: 64,
+            ch_mult: vec![1, 2, 4],
+            num_res_blocks: 1,
+            attn_resolutions: vec![],
+            mid_attention: true,
+            dropout: 0.0,
+            z_channels: 3,
+            embed_dim: 3,
+            n_embed: 8192,
+            double_z: false,
+            resamp_with_conv: true,
+            norm_eps: 1e-6,
+            out_activation: OutActivation::Gelu,
+            beta: 0.25,
+        }
+    }
+
+    /// A CPU-trainable first stage with the same interface (64^3 x 1 -> 16^3 x 3):
+    /// 16 base channels, multipliers [1, 2, 4], no middle attention (a 4096-token
+    /// attention is the costliest part on CPU), 1024 codes.
+    pub fn small() -> Self {
+        Self {
+            ch: 16,
+            mid_attention: false,
+            n_embed: 1024,
+            ..Self::official()
+        }
+    }
+
+    /// Downsampling factor of the encoder (4 for three levels).
+    pub fn downsample_factor(&self) -> usize {
+        1 << (self.ch_mult.len().saturating_sub(1))
+    }
+}
+
+impl GhopConfig {
+    /// The released G-HOP networks.
+    pub fn official() -> Self {
+        Self {
+            unet: UNetConfig::official(),
+            vqvae: Some(VqVaeConfig::official()),
+        }
+    }
+
+    /// The configuration graspbench trains on CPU.
+    pub fn small() -> Self {
+        Self {
+            unet: UNetConfig::small(),
+            vqvae: Some(VqVaeConfig::small()),
+        }
+    }
+
+    /// JSON text of this configuration.
+    pub fn to_json(&self) -> serde_json::Result<String> {
+        serde_json::to_string_pretty(self)
+    }
+
+    /// Parse a configuration from JSON text.
+    pub fn from_json(text: &str) -> serde_json::Result<Self> {
+        serde_json::from_str(text)
+    }
+}

@@ -1,0 +1,114 @@
+//! `graspbench generate`, `methods` and `import` as a user runs them.
+
+use std::process::{Command, Output};
+
+fn graspbench(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_graspbench"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The same seed gives the same records whatever the thread count; a rerun into the
+/// same file keeps what is there; every record is a valid grasp with its own seed.
+#[test]
+fn generate_is_deterministic_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, threads: &str| {
+        let out = dir.path().join(name);
+        let o = graspbench(&[
+            "generate",
+            "--method",
+            "heuristic",
+            "--objects",
+            "builtin:primitives",
+            "-n",
+            "1",
+            "--seed",
+            "3",
+            "--threads",
+            threads,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        (std::fs::read_to_string(&out).unwrap(), stderr(&o))
+    };
+    let (a, _) = run("a.jsonl", "1");
+    let (b, _) = run("b.jsonl", "2");
+    assert_eq!(a, b);
+    let records: Vec<_> = a
+        .lines()
+        .map(|l| harness::grasp::parse_line(l).unwrap())
+        .collect();
+    assert_eq!(records.len(), 5, "one per built-in object");
+    assert!(records
+        .iter()
+        .all(|r| r.method == "heuristic" && r.seed.is_some() && r.hand.model == "open"));
+    let (again, log) = run("a.jsonl", "2");
+    assert_eq!(again, a);
+    assert!(log.contains("5 objects kept"), "{log}");
+}
+
+#[test]
+fn methods_lists_generators_and_sources() {
+    let o = graspbench(&["methods"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    for name in [
+        "heuristic",
+        "random",
+        "grasptta",
+        "gf",
+        "ghop-official",
+        "ho3d",
+        "obman",
+    ] {
+        assert!(text.contains(name), "{name} missing:\n{text}");
+    }
+}
+
+#[test]
+fn bad_method_and_source_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("g.jsonl");
+    let o = graspbench(&[
+        "generate",
+        "--method",
+        "nope",
+        "--objects",
+        "builtin:primitives",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        !o.status.success()
+            && stderr(&o).contains("unknown method `nope`")
+            && stderr(&o).contains("heuristic")
+    );
+    let o = graspbench(&[
+        "import",
+        "--from",
+        "nope",
+        dir.path().to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("grasptta"),
+        "{}",
+        stderr(&o)
+    );
+    let o = graspbench(&[
+        "import",
+        "--from",
+        "ghop-official",
+        dir.path().join("missing").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success(), "{}", stderr(&o));
+}
