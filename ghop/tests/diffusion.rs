@@ -33,7 +33,7 @@ fn schedule_matches_the_reference() {
 fn respacing_matches_timestep_map_100() {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../shared/reference/timestep_map_100.txt"
+        "/tests/reference/timestep_map_100.txt"
     );
     let text = std::fs::read_to_string(path)
         .unwrap_or_else(|e| panic!("{path}: {e} (the reference data must be there)"));

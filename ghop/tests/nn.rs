@@ -13,8 +13,8 @@ use ghop::nn::{
 
 /// Reference names and shapes; panics with a clear message when the file is missing.
 fn reference_keys() -> BTreeMap<String, Vec<usize>> {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/reference/ghop_unet_keys.tsv");
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/reference/ghop_unet_keys.tsv");
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| {
         panic!(
             "reference key list {} is missing or unreadable ({e}); it is required to check \

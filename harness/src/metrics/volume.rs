@@ -146,15 +146,22 @@ fn collect(
             }
         }
         State::Mixed => {
-            let axis = (0..3).max_by_key(|&k| hi[k] - lo[k]).unwrap();
-            let mid = (lo[axis] + hi[axis]).div_euclid(2);
-            let (mut hi_left, mut lo_right) = (hi, lo);
-            hi_left[axis] = mid;
-            lo_right[axis] = mid + 1;
+            let (hi_left, lo_right) = split(lo, hi);
             collect(s, origin, lo, hi_left, pitch, State::Mixed, out);
             collect(s, origin, lo_right, hi, pitch, State::Mixed, out);
         }
     }
+}
+
+/// Halves a block of grid indices across its longest side: the first half's upper
+/// corner and the second half's lower corner.
+fn split(lo: [i64; 3], hi: [i64; 3]) -> ([i64; 3], [i64; 3]) {
+    let axis = (0..3).max_by_key(|&k| hi[k] - lo[k]).unwrap();
+    let mid = (lo[axis] + hi[axis]).div_euclid(2);
+    let (mut hi_left, mut lo_right) = (hi, lo);
+    hi_left[axis] = mid;
+    lo_right[axis] = mid + 1;
+    (hi_left, lo_right)
 }
 
 /// Points `origin + i pitch`, `lo <= i <= hi`, inside both solids.
@@ -198,11 +205,7 @@ fn count(
         return (0..3).map(|k| (hi[k] - lo[k] + 1) as u64).product();
     }
     // Mixed: split the longest side (a single point is never Mixed).
-    let axis = (0..3).max_by_key(|&k| hi[k] - lo[k]).unwrap();
-    let mid = (lo[axis] + hi[axis]).div_euclid(2);
-    let (mut hi_left, mut lo_right) = (hi, lo);
-    hi_left[axis] = mid;
-    lo_right[axis] = mid + 1;
+    let (hi_left, lo_right) = split(lo, hi);
     count(a, b, origin, lo, hi_left, pitch, states)
         + count(a, b, origin, lo_right, hi, pitch, states)
 }
