@@ -175,6 +175,32 @@ struct Level {
 }
 
 impl Level {
+    /// `num_res_blocks` ResnetBlocks (`block.j`) from `block_in` to `block_out` channels,
+    /// each followed by an AttnBlock (`attn.j`) at the attention resolutions.
+    fn new(
+        block_in: usize,
+        block_out: usize,
+        res: usize,
+        cfg: &VqVaeConfig,
+        vb: &VarBuilder,
+    ) -> Result<Level> {
+        let (mut blocks, mut attn) = (Vec::new(), Vec::new());
+        let mut c = block_in;
+        for j in 0..cfg.num_res_blocks {
+            blocks.push(ResnetBlock::new(
+                c,
+                block_out,
+                cfg,
+                vb.pp("block").pp(j.to_string()),
+            )?);
+            c = block_out;
+            if cfg.attn_resolutions.contains(&res) {
+                attn.push(AttnBlock::new(c, cfg, vb.pp("attn").pp(j.to_string()))?);
+            }
+        }
+        Ok(Level { blocks, attn })
+    }
+
     fn forward(&self, mut h: Tensor, train: bool) -> Result<Tensor> {
         for (i, b) in self.blocks.iter().enumerate() {
             h = b.forward(&h, train)?;
@@ -243,24 +269,8 @@ impl Encoder {
         for (i, &mult) in cfg.ch_mult.iter().enumerate() {
             let vbl = vb.pp("down").pp(i.to_string());
             let block_out = cfg.ch * mult;
-            let mut blocks = Vec::new();
-            let mut attn = Vec::new();
-            for j in 0..cfg.num_res_blocks {
-                blocks.push(ResnetBlock::new(
-                    block_in,
-                    block_out,
-                    cfg,
-                    vbl.pp("block").pp(j.to_string()),
-                )?);
-                block_in = block_out;
-                if cfg.attn_resolutions.contains(&res) {
-                    attn.push(AttnBlock::new(
-                        block_in,
-                        cfg,
-                        vbl.pp("attn").pp(j.to_string()),
-                    )?);
-                }
-            }
+            let level = Level::new(block_in, block_out, res, cfg, &vbl)?;
+            block_in = block_out;
             let ds = if i + 1 != n {
                 res /= 2;
                 Some(Down::new(
@@ -271,7 +281,7 @@ impl Encoder {
             } else {
                 None
             };
-            down.push((Level { blocks, attn }, ds));
+            down.push((level, ds));
         }
         let mid = Mid::new(block_in, cfg, vb.pp("mid"))?;
         let norm_out = norm(block_in, cfg.norm_eps, vb.pp("norm_out"))?;
@@ -328,31 +338,15 @@ impl Decoder {
         for i in (0..n).rev() {
             let vbl = vb.pp("up").pp(i.to_string());
             let block_out = cfg.ch * cfg.ch_mult[i];
-            let mut blocks = Vec::new();
-            let mut attn = Vec::new();
-            for j in 0..cfg.num_res_blocks {
-                blocks.push(ResnetBlock::new(
-                    block_in,
-                    block_out,
-                    cfg,
-                    vbl.pp("block").pp(j.to_string()),
-                )?);
-                block_in = block_out;
-                if cfg.attn_resolutions.contains(&res) {
-                    attn.push(AttnBlock::new(
-                        block_in,
-                        cfg,
-                        vbl.pp("attn").pp(j.to_string()),
-                    )?);
-                }
-            }
+            let level = Level::new(block_in, block_out, res, cfg, &vbl)?;
+            block_in = block_out;
             let us = if i != 0 {
                 res *= 2;
                 Some(Up::new(block_in, cfg.resamp_with_conv, vbl.pp("upsample"))?)
             } else {
                 None
             };
-            up.insert(0, (Level { blocks, attn }, us));
+            up.insert(0, (level, us));
         }
         let norm_out = norm(block_in, cfg.norm_eps, vb.pp("norm_out"))?;
         let conv_out = conv_same(block_in, cfg.out_ch, 3, vb.pp("conv_out"))?;
