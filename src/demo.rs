@@ -14,7 +14,8 @@ use crate::progress::Bar;
 
 #[derive(Args)]
 pub struct DemoArgs {
-    /// Output folder (the grasps, and one results folder per protocol).
+    /// Output folder (the grasps, one results folder per protocol, report and plots); its
+    /// earlier demo results are replaced.
     #[arg(long, default_value = "graspbench-demo")]
     out: PathBuf,
     /// Worker threads (default: all cores).
@@ -24,6 +25,19 @@ pub struct DemoArgs {
 
 pub fn run(a: DemoArgs) -> Result<i32> {
     let objects = ObjectSet::primitives();
+    // The demo owns its folder and starts afresh: results of an older version (other
+    // grasps) would otherwise be refused as another run's.
+    for stale in ["strict", "grasptta", "heuristic.jsonl", "random.jsonl"] {
+        let p = a.out.join(stale);
+        if p.is_dir() {
+            std::fs::remove_dir_all(&p)
+        } else if p.exists() {
+            std::fs::remove_file(&p)
+        } else {
+            Ok(())
+        }
+        .with_context(|| format!("{}: cannot clear the demo's old output", p.display()))?;
+    }
     let grasps = harness::demo::write_demo_grasps(&objects, &a.out)?;
     let threads = a
         .threads
@@ -69,8 +83,8 @@ pub fn run(a: DemoArgs) -> Result<i32> {
 /// Grasps per object from each native baseline.
 const BASELINE_GRASPS: usize = 2;
 
-/// Appends `heuristic` and `random` grasps (seed 0) to the demo's grasp file; each is
-/// generated into its own file first, so a rerun reuses them.
+/// Appends `heuristic` and `random` grasps (seed 0) to the demo's grasp file, each
+/// generated into its own file first.
 fn generate_baselines(objects: &ObjectSet, grasps: &Path, threads: usize) -> Result<()> {
     let registry = crate::generate::registry();
     let dir = grasps.parent().unwrap_or(Path::new("."));
