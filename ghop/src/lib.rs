@@ -7,3 +7,4 @@ pub mod grid;
 pub mod mcubes;
 pub mod nn;
 pub mod ops;
+pub mod weights;
