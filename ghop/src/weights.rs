@@ -52,3 +52,71 @@ pub fn load(path: &Path, device: &Device) -> Result<(GhopConfig, VarMap, UNet3d,
     })?;
     Ok((cfg, varmap, unet, vq))
 }
+
+/// What [`load_ckpt`] read.
+#[derive(Debug, Default)]
+pub struct CkptReport {
+    /// Parameters set from the checkpoint.
+    pub loaded: usize,
+    /// Checkpoint tensors the networks have no place for (CLIP's text tower, buffers of
+    /// the diffusion wrapper, optimiser state).
+    pub ignored: Vec<String>,
+}
+
+/// Networks of `cfg` with the parameters of an official PyTorch Lightning checkpoint
+/// (`.ckpt`: a torch zip pickle whose `state_dict` holds `glide_model.*` and
+/// `ae.model.*`, the names our networks use). Every parameter must be there with its
+/// shape; other entries are reported as ignored.
+pub fn load_ckpt(
+    path: &Path,
+    cfg: &GhopConfig,
+    device: &Device,
+) -> Result<(VarMap, UNet3d, Option<VqVae>, CkptReport)> {
+    let tensors =
+        candle_core::pickle::read_all_with_key(path, Some("state_dict")).with_context(|| {
+            format!(
+                "{}: not a readable PyTorch checkpoint with a state_dict",
+                path.display()
+            )
+        })?;
+    let (varmap, unet, vq) = build_on_varmap(cfg, device)?;
+    let mut by_name: std::collections::HashMap<String, candle_core::Tensor> =
+        tensors.into_iter().collect();
+    let mut report = CkptReport::default();
+    let mut missing = Vec::new();
+    {
+        let data = varmap.data().lock().expect("varmap lock");
+        for (name, var) in data.iter() {
+            match by_name.remove(name) {
+                Some(t) if t.dims() == var.dims() => {
+                    var.set(&t.to_dtype(var.dtype())?.to_device(device)?)?;
+                    report.loaded += 1;
+                }
+                Some(t) => bail!(
+                    "{}: `{name}` has shape {:?}, the configuration wants {:?}",
+                    path.display(),
+                    t.dims(),
+                    var.dims()
+                ),
+                None => missing.push(name.clone()),
+            }
+        }
+    }
+    if !missing.is_empty() {
+        missing.sort();
+        bail!(
+            "{}: {} parameters of the configuration are not in the checkpoint, e.g. {}",
+            path.display(),
+            missing.len(),
+            missing
+                .iter()
+                .take(5)
+                .cloned()
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    report.ignored = by_name.into_keys().collect();
+    report.ignored.sort();
+    Ok((varmap, unet, vq, report))
+}
