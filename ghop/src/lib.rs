@@ -7,4 +7,5 @@ pub mod grid;
 pub mod mcubes;
 pub mod nn;
 pub mod ops;
+pub mod text;
 pub mod weights;
