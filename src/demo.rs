@@ -5,8 +5,6 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::Args;
 use harness::evaluate::EvalOptions;
-use harness::hand::mano::Side;
-use harness::hand::{hand_model, poses, HandContext};
 use harness::objects::ObjectSet;
 use harness::pipeline::{self, RunOptions};
 
@@ -145,9 +143,7 @@ fn write_reports(folders: &[PathBuf], out: &Path) -> Result<()> {
         &plot::displacement_histogram(&results, Format::Png)?,
     )?;
     let strict = &results[0];
-    let spec = poses::named("flat", "open", Side::Right).expect("the open hand has a flat pose");
-    let hand = hand_model("open")?.build(&spec, &HandContext::new(PathBuf::new(), None))?;
-    let map = plot::contact_map(strict, "wrap", &hand)?;
+    let map = plot::contact_map(strict, "wrap", &plot::flat_open_hand()?)?;
     write(
         "plots/contact_wrap.png",
         &plot::encode_image(&map, Format::Png)?,

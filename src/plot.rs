@@ -4,8 +4,6 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
-use harness::hand::mano::Side;
-use harness::hand::{hand_model, poses, HandContext};
 use reports::plot::{self, Format, ThumbnailOptions};
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -69,9 +67,10 @@ pub fn run(a: PlotArgs) -> Result<i32> {
                 Some(m) => m.clone(),
                 None => r.summary.methods.keys().next().cloned().unwrap_or_default(),
             };
-            let spec = poses::named("flat", "open", Side::Right).expect("open hand's flat pose");
-            let hand = hand_model("open")?.build(&spec, &HandContext::new(PathBuf::new(), None))?;
-            plot::encode_image(&plot::contact_map(r, &method, &hand)?, format)?
+            plot::encode_image(
+                &plot::contact_map(r, &method, &plot::flat_open_hand()?)?,
+                format,
+            )?
         }
         Kind::Thumbnails => {
             let mut opts = ThumbnailOptions::new(&a.column, a.k);

@@ -54,36 +54,16 @@ fn tar(files: &[(String, Vec<u8>)]) -> Vec<u8> {
     out
 }
 
-/// A binary STL of an axis-aligned box of side `s` (12 triangles).
+/// A binary STL of an axis-aligned box of side `s` (harness's 12-triangle cuboid).
 fn stl_box(s: f32) -> Vec<u8> {
-    let c = |i: usize| -> [f32; 3] {
-        [
-            (i & 1) as f32 * s,
-            ((i >> 1) & 1) as f32 * s,
-            ((i >> 2) & 1) as f32 * s,
-        ]
-    };
-    let faces: [[usize; 3]; 12] = [
-        [0, 2, 1],
-        [1, 2, 3],
-        [4, 5, 6],
-        [5, 7, 6],
-        [0, 1, 4],
-        [1, 5, 4],
-        [2, 6, 3],
-        [3, 6, 7],
-        [0, 4, 2],
-        [2, 4, 6],
-        [1, 3, 5],
-        [3, 7, 5],
-    ];
+    let m = harness::primitives::cuboid([s as f64; 3]);
     let mut b = vec![0u8; 80];
-    b.extend_from_slice(&(faces.len() as u32).to_le_bytes());
-    for f in faces {
+    b.extend_from_slice(&(m.faces.len() as u32).to_le_bytes());
+    for f in &m.faces {
         b.extend_from_slice(&[0u8; 12]);
-        for v in f {
-            for x in c(v) {
-                b.extend_from_slice(&x.to_le_bytes());
+        for &v in f {
+            for x in m.vertices[v as usize] {
+                b.extend_from_slice(&(x as f32).to_le_bytes());
             }
         }
         b.extend_from_slice(&[0u8; 2]);

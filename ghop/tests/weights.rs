@@ -28,15 +28,7 @@ fn saved_weights_load_into_the_same_networks() {
     assert!(vq.is_none());
     assert_eq!(cfg2.to_json().unwrap(), cfg.to_json().unwrap());
     let y2 = unet2.forward(&x, &t, &ctx).unwrap();
-    let d = (y - y2)
-        .unwrap()
-        .abs()
-        .unwrap()
-        .max_all()
-        .unwrap()
-        .to_dtype(DType::F64)
-        .unwrap();
-    assert_eq!(d.to_scalar::<f64>().unwrap(), 0.0);
+    assert_eq!(max_abs(&(y - y2).unwrap()), 0.0);
 
     // Weights of another shape are refused, naming the files.
     let mut other = cfg.clone();
@@ -187,29 +179,24 @@ fn official_checkpoint_layout_loads_like_safetensors() {
         unet_a.forward(&x, &t, &ctx).unwrap(),
         unet_b.forward(&x, &t, &ctx).unwrap(),
     );
-    let d = (ya - yb)
-        .unwrap()
-        .abs()
-        .unwrap()
-        .max_all()
-        .unwrap()
-        .to_scalar::<f32>()
-        .unwrap();
-    assert_eq!(d, 0.0);
-    let nonzero = unet_b
-        .forward(&x, &t, &ctx)
-        .unwrap()
-        .abs()
-        .unwrap()
-        .max_all()
-        .unwrap()
-        .to_scalar::<f32>()
-        .unwrap();
-    assert!(nonzero > 0.0);
+    assert_eq!(max_abs(&(&ya - &yb).unwrap()), 0.0);
+    assert!(max_abs(&yb) > 0.0);
 
     // Drop one parameter: refused, naming it.
     let dropped = tensors[0].0.clone();
     write_ckpt(&ckpt, &tensors[1..]);
     let err = ghop::weights::load_ckpt(&ckpt, &cfg, &dev).err().unwrap();
     assert!(format!("{err:#}").contains(&dropped), "{err:#}");
+}
+
+/// The largest absolute value of a tensor.
+fn max_abs(t: &Tensor) -> f64 {
+    t.abs()
+        .unwrap()
+        .max_all()
+        .unwrap()
+        .to_dtype(DType::F64)
+        .unwrap()
+        .to_scalar::<f64>()
+        .unwrap()
 }

@@ -5,8 +5,6 @@
 use std::fmt::Write;
 
 use anyhow::Result;
-use harness::hand::mano::Side;
-use harness::hand::{hand_model, poses, HandContext};
 
 use crate::export::{mean_text, object_set, tables_of, Table};
 use crate::load::Results;
@@ -171,8 +169,7 @@ fn contact_maps(r: &Results) -> Result<String> {
     if !kept || r.summary.hand_model == "mano" || r.summary.hand_model == "mesh" {
         return Ok(String::new());
     }
-    let spec = poses::named("flat", "open", Side::Right).expect("the open hand has a flat pose");
-    let hand = hand_model("open")?.build(&spec, &HandContext::new(Default::default(), None))?;
+    let hand = plot::flat_open_hand()?;
     let mut h = String::new();
     for method in r.summary.methods.keys() {
         // A method whose grasps are not open-hand grasps has indices beyond the hand.

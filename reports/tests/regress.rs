@@ -131,6 +131,17 @@ fn folder_with(
     load(dir).unwrap()
 }
 
+/// `base` with every grasp's max depth `by` cm deeper: a planted regression.
+fn deeper(base: &[(&'static str, Vec<Vals>)], by: f64) -> Vec<(&'static str, Vec<Vals>)> {
+    let mut cur = base.to_vec();
+    for (_, vs) in &mut cur {
+        for v in vs {
+            v.max_depth += by;
+        }
+    }
+    cur
+}
+
 fn two_methods(offset: f64) -> Vec<(&'static str, Vec<Vals>)> {
     vec![("alpha", sample(offset)), ("beta", sample(offset + 0.05))]
 }
@@ -185,12 +196,7 @@ fn identical_inputs_are_all_same() {
 fn planted_regression_is_worse() {
     let tmp = tempfile::tempdir().unwrap();
     let base = two_methods(0.0);
-    let mut cur = base.clone();
-    for (_, vs) in &mut cur {
-        for v in vs {
-            v.max_depth += 0.5;
-        }
-    }
+    let cur = deeper(&base, 0.5);
     let b = folder(&tmp.path().join("old"), "strict", &base);
     let c = folder(&tmp.path().join("new"), "strict", &cur);
     let v = compare(&[b], &[c], &Tolerance::default()).unwrap();
@@ -265,12 +271,7 @@ fn worse_in_the_higher_direction() {
 fn tolerance_absorbs_a_smaller_change() {
     let tmp = tempfile::tempdir().unwrap();
     let base = two_methods(0.0);
-    let mut cur = base.clone();
-    for (_, vs) in &mut cur {
-        for v in vs {
-            v.max_depth += 0.5;
-        }
-    }
+    let cur = deeper(&base, 0.5);
     let b = folder(&tmp.path().join("old"), "strict", &base);
     let c = folder(&tmp.path().join("new"), "strict", &cur);
     let (b, c) = (vec![b], vec![c]);

@@ -192,3 +192,11 @@ pub fn contact_map(results: &Results, method: &str, hand: &HandMesh) -> Result<R
     );
     Ok(out)
 }
+
+/// The hand contact maps are painted on: the open right hand in its flat (template)
+/// pose, whose vertex indices the open-hand results' `contact_vertices` use.
+pub fn flat_open_hand() -> harness::Result<HandMesh> {
+    let spec = harness::hand::poses::named("flat", "open", harness::hand::mano::Side::Right)
+        .expect("the open hand has a flat pose");
+    harness::hand::hand_model("open")?.build(&spec, &harness::hand::HandContext::default())
+}

@@ -12,7 +12,9 @@
 mod contact;
 mod thumbs;
 
-pub use contact::{contact_colours, contact_map, contact_probability, ramp, ContactProbability};
+pub use contact::{
+    contact_colours, contact_map, contact_probability, flat_open_hand, ramp, ContactProbability,
+};
 pub use thumbs::{rank, thumbnails, Ranked, ThumbnailOptions, THUMBNAIL_VIEW};
 
 use std::collections::BTreeMap;
