@@ -25,7 +25,13 @@ pub fn run(a: DemoArgs) -> Result<i32> {
     let objects = ObjectSet::primitives();
     // The demo owns its folder and starts afresh: results of an older version (other
     // grasps) would otherwise be refused as another run's.
-    for stale in ["strict", "grasptta", "heuristic.jsonl", "random.jsonl"] {
+    for stale in [
+        "strict",
+        "grasptta",
+        "heuristic.jsonl",
+        "random.jsonl",
+        "ghop.jsonl",
+    ] {
         let p = a.out.join(stale);
         if p.is_dir() {
             std::fs::remove_dir_all(&p)
@@ -78,17 +84,30 @@ pub fn run(a: DemoArgs) -> Result<i32> {
     Ok(code)
 }
 
-/// Grasps per object from each native baseline.
+/// Grasps per object from each native generator.
 const BASELINE_GRASPS: usize = 2;
 
-/// Appends `heuristic` and `random` grasps (seed 0) to the demo's grasp file, each
-/// generated into its own file first.
+/// The demo's `ghop` settings, cut so that it runs in a couple of minutes on 2 cores:
+/// 60 SDS iterations (G-HOP: 500) and a ranking over 10 respaced steps x 1 draw (G-HOP:
+/// 100 x 5); refinement as G-HOP (101 steps). `graspbench generate --method ghop` uses
+/// the full settings.
+fn demo_ghop_flags() -> crate::generate::GhopFlags {
+    crate::generate::GhopFlags {
+        ghop_iterations: Some(60),
+        rank_steps: Some(10),
+        rank_draws: Some(1),
+        ..Default::default()
+    }
+}
+
+/// Appends `heuristic`, `random` and `ghop` grasps (seed 0) to the demo's grasp file,
+/// each generated into its own file first.
 fn generate_baselines(objects: &ObjectSet, grasps: &Path, threads: usize) -> Result<()> {
-    let registry = crate::generate::registry();
+    let registry = crate::generate::registry_with(&demo_ghop_flags());
     let dir = grasps.parent().unwrap_or(Path::new("."));
     let mut all = std::fs::read_to_string(grasps)
         .with_context(|| format!("{}: cannot read", grasps.display()))?;
-    for method in ["heuristic", "random"] {
+    for method in ["heuristic", "random", "ghop"] {
         let out = dir.join(format!("{method}.jsonl"));
         let opts = harness::generate::GenerateOptions {
             n: BASELINE_GRASPS,

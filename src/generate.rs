@@ -11,11 +11,59 @@ use harness::objects::ObjectSet;
 
 use crate::progress::Bar;
 
-/// Every generator this build has.
+/// Every generator this build has, `ghop` with GHOP.md's settings and the shipped prior.
 pub fn registry() -> Registry {
+    registry_with(&GhopFlags::default())
+}
+
+/// The generators with `ghop` configured by the command line.
+pub fn registry_with(g: &GhopFlags) -> Registry {
     let mut r = Registry::default();
     baselines::register(&mut r);
+    let mut o = ghop::synth::SynthOptions::default();
+    if let Some(n) = g.ghop_iterations {
+        o.iterations = n;
+    }
+    if g.no_refine {
+        o.refine_steps = 0;
+    }
+    if let Some(k) = g.rank_steps {
+        // k respaced indices spread over 0..100 (all 100 by default).
+        o.rank_steps = (0..k.clamp(1, 100))
+            .map(|i| i * 100 / k.clamp(1, 100))
+            .collect();
+    }
+    if let Some(d) = g.rank_draws {
+        o.rank_draws = d;
+    }
+    if g.official_guidance {
+        o.guided = ghop::diffusion::Guided::First(11);
+    }
+    r.register(Box::new(ghop::synth::Ghop::new(g.weights.clone(), o)));
     r
+}
+
+/// Options of the `ghop` generator.
+#[derive(Args, Clone, Debug, Default)]
+pub struct GhopFlags {
+    /// ghop: prior weights (ours: .safetensors; official: .ckpt); default: the shipped small prior.
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// ghop: SDS iterations (default 500, as G-HOP).
+    #[arg(long)]
+    pub ghop_iterations: Option<usize>,
+    /// ghop: skip the refinement on the object mesh (the raw SDS result).
+    #[arg(long)]
+    pub no_refine: bool,
+    /// ghop: respaced steps of the ranking score (default all 100).
+    #[arg(long)]
+    pub rank_steps: Option<usize>,
+    /// ghop: noise draws per ranking step (default 5).
+    #[arg(long)]
+    pub rank_draws: Option<usize>,
+    /// ghop: classifier-free guidance on channels 0-10 only, as the official code.
+    #[arg(long)]
+    pub official_guidance: bool,
 }
 
 #[derive(Args)]
@@ -44,10 +92,12 @@ pub struct GenerateArgs {
     /// Worker threads (default: all cores); the records do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
+    #[command(flatten)]
+    ghop: GhopFlags,
 }
 
 pub fn run(a: GenerateArgs) -> Result<i32> {
-    let registry = registry();
+    let registry = registry_with(&a.ghop);
     let generator = registry.find(&a.method)?;
     let objects = ObjectSet::open(&a.objects)?;
     let side = match a.side.as_str() {

@@ -16,6 +16,12 @@ pub struct ReportArgs {
     /// Output file (default: standard output; html needs a file).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Also show each method's best and worst --rank-fraction of grasps by this column
+    /// (e.g. `score`, G-HOP's ranking: its Tab. 3).
+    #[arg(long)]
+    rank_by: Option<String>,
+    #[arg(long, default_value_t = 0.1)]
+    rank_fraction: f64,
 }
 
 pub fn run(a: ReportArgs) -> Result<i32> {
@@ -27,7 +33,13 @@ pub fn run(a: ReportArgs) -> Result<i32> {
     let results = a
         .results
         .iter()
-        .map(|p| reports::load::load(p))
+        .map(|p| {
+            let r = reports::load::load(p)?;
+            match &a.rank_by {
+                Some(key) => reports::load::with_rank_split(&r, key, a.rank_fraction),
+                None => Ok(r),
+            }
+        })
         .collect::<Result<Vec<_>>>()?;
     let text = if format == "html" {
         reports::html::report(&results)?

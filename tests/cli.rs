@@ -339,4 +339,17 @@ fn demo_runs_on_built_in_defaults() {
     assert!(mean("grasptta", "wrap", "sim_success") > 0.0);
     let grasps = std::fs::read_to_string(dir.path().join("grasps.jsonl")).unwrap();
     assert!(grasps.lines().all(|l| l.contains(r#""model":"open""#)));
+    // The generators' grasps are scored too; ghop's carry the prior's ranking score.
+    for m in ["heuristic", "random", "ghop"] {
+        assert!(summary("strict")["methods"][m].is_object(), "{m} missing");
+    }
+    let ghop: Vec<serde_json::Value> = grasps
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .filter(|r: &serde_json::Value| r["method"] == "ghop")
+        .collect();
+    assert_eq!(ghop.len(), 10);
+    assert!(ghop
+        .iter()
+        .all(|r| r["score"].as_f64().is_some_and(f64::is_finite)));
 }

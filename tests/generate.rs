@@ -54,6 +54,50 @@ fn generate_is_deterministic_and_resumes() {
     assert!(log.contains("5 objects kept"), "{log}");
 }
 
+/// `ghop` (shipped prior, a few SDS iterations) gives the same bytes at 1 and 2 threads,
+/// and every record carries a finite ranking score.
+#[test]
+fn ghop_is_deterministic_across_thread_counts() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, threads: &str| {
+        let out = dir.path().join(name);
+        let o = graspbench(&[
+            "generate",
+            "--method",
+            "ghop",
+            "--objects",
+            "builtin:primitives",
+            "-n",
+            "2",
+            "--seed",
+            "5",
+            "--threads",
+            threads,
+            "--ghop-iterations",
+            "4",
+            "--rank-steps",
+            "2",
+            "--rank-draws",
+            "1",
+            "--no-refine",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        std::fs::read_to_string(&out).unwrap()
+    };
+    let (a, b) = (run("a.jsonl", "1"), run("b.jsonl", "2"));
+    assert_eq!(a, b);
+    let records: Vec<_> = a
+        .lines()
+        .map(|l| harness::grasp::parse_line(l).unwrap())
+        .collect();
+    assert_eq!(records.len(), 10);
+    assert!(records
+        .iter()
+        .all(|r| r.method == "ghop" && r.score.is_some_and(f64::is_finite)));
+}
+
 #[test]
 fn methods_lists_generators_and_sources() {
     let o = graspbench(&["methods"]);
@@ -61,6 +105,7 @@ fn methods_lists_generators_and_sources() {
     for name in [
         "heuristic",
         "random",
+        "ghop",
         "grasptta",
         "gf",
         "ghop-official",

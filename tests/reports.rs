@@ -75,7 +75,7 @@ fn demo_results_in_every_format() {
     let h = rows.headers().unwrap().clone();
     let col = |name: &str| h.iter().position(|c| c == name).unwrap();
     let rows: Vec<csv::StringRecord> = rows.records().map(|r| r.unwrap()).collect();
-    assert_eq!(rows.len(), 12, "2 protocols x 6 methods: {csv_text}");
+    assert_eq!(rows.len(), 14, "2 protocols x 7 methods: {csv_text}");
     for (folder, protocol) in [(&strict, "strict"), (&legacy, "grasptta")] {
         for key in ["max_depth_cm", "volume_cm3", "displacement_cm"] {
             for (method, mean) in csv_means(&folder.join("grasps.csv"), key) {
@@ -168,6 +168,53 @@ fn demo_results_in_every_format() {
     );
     for external in ["<script src", "<link ", "src=\"http", "href=\"http"] {
         assert!(!html.contains(external), "references {external}");
+    }
+
+    // G-HOP Tab. 3's rows: the best and worst 10% of ghop's grasps by its ranking score
+    // (lower is better): one grasp each of ten, whose max depth is that grasp's.
+    let ranked_out = dir.path().join("ranked.json");
+    ok(&graspbench(&[
+        "report",
+        p(&strict),
+        "--rank-by",
+        "score",
+        "--format",
+        "json",
+        "--out",
+        p(&ranked_out),
+    ]));
+    let ranked: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&ranked_out).unwrap()).unwrap();
+    let mut rows = csv::Reader::from_path(strict.join("grasps.csv")).unwrap();
+    let h = rows.headers().unwrap().clone();
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    let (mc, sc, dc) = (col("method"), col("score"), col("max_depth_cm"));
+    let mut ghop: Vec<(f64, f64)> = rows
+        .records()
+        .map(|r| r.unwrap())
+        .filter(|r| &r[mc] == "ghop")
+        .map(|r| (r[sc].parse().unwrap(), r[dc].parse().unwrap()))
+        .collect();
+    ghop.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let text = ranked.to_string();
+    for (label, want) in [("best", ghop[0].1), ("worst", ghop[ghop.len() - 1].1)] {
+        let name = format!("ghop ({label} 10% by score)");
+        assert!(text.contains(&name), "{name} missing");
+        let row = ranked["tables"][0]["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["method"] == name.as_str())
+            .unwrap();
+        assert_eq!(row["n"], 1, "{row}");
+        let idx = ranked["tables"][0]["columns"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .position(|c| c == "max_depth_cm")
+            .unwrap();
+        let got = row["cells"][idx]["mean"].as_f64().unwrap();
+        assert!((got - want).abs() < 1e-9, "{name}: {got} vs {want}");
     }
 }
 

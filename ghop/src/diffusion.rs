@@ -196,7 +196,9 @@ pub fn ddim_sample<C, D: Denoiser<C>>(
             let e_u = model.eps(&x, &t, uncond)?;
             guide(&e_c, &e_u, scale, guided)?
         };
-        x = schedule.ddim_step(&x, i, &eps)?;
+        // Detached: a network with trainable weights would otherwise chain every step's
+        // graph.
+        x = schedule.ddim_step(&x, i, &eps)?.detach();
     }
     Ok(x)
 }

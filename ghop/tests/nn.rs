@@ -153,13 +153,13 @@ fn small_unet_forward_shape_and_finite() {
             var.set(&r).unwrap();
         }
     }
-    let x = Tensor::randn(0f32, 1.0, (1, 23, 16, 16, 16), &dev).unwrap();
+    let x = Tensor::randn(0f32, 1.0, (1, cfg.in_channels, 16, 16, 16), &dev).unwrap();
     let t = Tensor::new(&[500u32], &dev).unwrap();
     let ctx = Tensor::randn(0f32, 1.0, (1, 1, cfg.context_dim), &dev).unwrap();
     let t0 = std::time::Instant::now();
     let y = unet.forward(&x, &t, &ctx).unwrap();
     eprintln!("small UNet forward (debug build): {:.2?}", t0.elapsed());
-    assert_eq!(y.dims(), &[1, 23, 16, 16, 16]);
+    assert_eq!(y.dims(), &[1, cfg.in_channels, 16, 16, 16]);
     let v: Vec<f32> = y.flatten_all().unwrap().to_vec1().unwrap();
     assert!(v.iter().all(|a| a.is_finite()), "non-finite output");
     assert!(v.iter().any(|a| *a != 0.0), "output is all zero");
@@ -270,13 +270,14 @@ fn config_json_roundtrip() {
 
 #[test]
 fn info_reports_modules_and_totals_for_small() {
+    // The small preset has no first stage: its object channel is the SDF itself.
     let rows = ghop::nn::info(&GhopConfig::small());
     let get = |k: &str| rows.iter().find(|(n, _)| n == k).map(|(_, v)| *v);
     let unet = get("glide_model (total)").unwrap();
-    let vq = get("ae.model (total)").unwrap();
-    assert_eq!(get("total").unwrap(), unet + vq);
+    assert_eq!(get("ae.model (total)"), Some(0));
+    assert_eq!(get("total").unwrap(), unet);
     assert!(get("glide_model.input_blocks").unwrap() > 0);
-    assert!(get("ae.model.encoder").unwrap() > 0);
+    assert!(get("ae.model.encoder").is_none());
     for (k, v) in &rows {
         eprintln!("  {k:40} {v:>10}");
     }
@@ -299,7 +300,7 @@ fn small_unet_gradients_reach_the_transformer_and_resblocks() {
                 .unwrap();
         }
     }
-    let x = Tensor::randn(0f32, 1.0, (2, 23, 16, 16, 16), &dev).unwrap();
+    let x = Tensor::randn(0f32, 1.0, (2, cfg.in_channels, 16, 16, 16), &dev).unwrap();
     let t = Tensor::new(&[3f32, 700.0], &dev).unwrap();
     let ctx = Tensor::randn(0f32, 1.0, (2, 1, cfg.context_dim), &dev).unwrap();
     let y = unet.forward_t(&x, &t, &ctx, true).unwrap();
@@ -347,7 +348,7 @@ fn bench_unet_forward_batch1() {
         let varmap = VarMap::new();
         let vb = VarBuilder::from_varmap(&varmap, DType::F32, &dev);
         let unet = UNet3d::new(&cfg, vb).unwrap();
-        let x = Tensor::randn(0f32, 1.0, (1, 23, 16, 16, 16), &dev).unwrap();
+        let x = Tensor::randn(0f32, 1.0, (1, cfg.in_channels, 16, 16, 16), &dev).unwrap();
         let t = Tensor::new(&[500u32], &dev).unwrap();
         let ctx = Tensor::randn(0f32, 1.0, (1, 1, cfg.context_dim), &dev).unwrap();
         unet.forward(&x, &t, &ctx).unwrap();

@@ -7,8 +7,7 @@ use ghop::nn::config::GhopConfig;
 #[test]
 fn saved_weights_load_into_the_same_networks() {
     let dev = Device::Cpu;
-    let mut cfg = GhopConfig::small();
-    cfg.vqvae = None;
+    let cfg = GhopConfig::small();
     let (varmap, unet, _) = build_on_varmap(&cfg, &dev).unwrap();
     // Random values everywhere (a fresh UNet's zero-initialised output layers would make
     // any two networks agree).
@@ -16,7 +15,7 @@ fn saved_weights_load_into_the_same_networks() {
         var.set(&Tensor::randn(0f32, 0.05, var.shape(), &dev).unwrap())
             .unwrap();
     }
-    let x = Tensor::randn(0f32, 1.0, (1, 23, 16, 16, 16), &dev).unwrap();
+    let x = Tensor::randn(0f32, 1.0, (1, cfg.unet.in_channels, 16, 16, 16), &dev).unwrap();
     let t = Tensor::new(&[250u32], &dev).unwrap();
     let ctx = Tensor::randn(0f32, 1.0, (1, 1, cfg.unet.context_dim), &dev).unwrap();
     let y = unet.forward(&x, &t, &ctx).unwrap();
@@ -133,8 +132,7 @@ fn write_ckpt(path: &std::path::Path, tensors: &[(String, Vec<usize>, Vec<f32>)]
 #[test]
 fn official_checkpoint_layout_loads_like_safetensors() {
     let dev = Device::Cpu;
-    let mut cfg = GhopConfig::small();
-    cfg.vqvae = None;
+    let cfg = GhopConfig::small();
     let (varmap, _, _) = build_on_varmap(&cfg, &dev).unwrap();
     let mut tensors = Vec::new();
     {
@@ -172,7 +170,7 @@ fn official_checkpoint_layout_loads_like_safetensors() {
         vec!["glide_model.text_cond_model.transformer.weight".to_string()]
     );
     let (_, _, unet_b, _) = ghop::weights::load(&st, &dev).unwrap();
-    let x = Tensor::randn(0f32, 1.0, (1, 23, 16, 16, 16), &dev).unwrap();
+    let x = Tensor::randn(0f32, 1.0, (1, cfg.unet.in_channels, 16, 16, 16), &dev).unwrap();
     let t = Tensor::new(&[500u32], &dev).unwrap();
     let ctx = Tensor::randn(0f32, 1.0, (1, 1, cfg.unet.context_dim), &dev).unwrap();
     let (ya, yb) = (

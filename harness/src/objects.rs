@@ -90,7 +90,7 @@ impl Builtin {
             Builtin::Sphere => "ball",
             Builtin::Box => "box",
             Builtin::Cylinder => "can",
-            Builtin::Torus => "ring",
+            Builtin::Torus => "donut",
             Builtin::Mug => "mug",
         }
     }

@@ -78,3 +78,54 @@ pub fn figure(r: &GraspResult, key: &str) -> Option<f64> {
         .find(|(k, _)| *k == key)
         .and_then(|(_, get)| get(r))
 }
+
+/// G-HOP Tab. 3's ranking rows: a copy of `r` where every method whose scored grasps
+/// carry `key` also appears as `"{method} (best 10% by {key})"` and `"... (worst 10% ...)"`
+/// (for `fraction` 0.1): its grasps sorted in the column's better direction (ties by id),
+/// the first and last `ceil(fraction n)` of them; the summary's per-method figures are
+/// recomputed over the new methods' grasps as for any method.
+pub fn with_rank_split(r: &Results, key: &str, fraction: f64) -> Result<Results> {
+    let col =
+        crate::columns::column(key).with_context(|| format!("--rank-by {key}: not a column"))?;
+    if !(fraction > 0.0 && fraction <= 0.5) {
+        bail!("--rank-fraction {fraction}: give a fraction in (0, 0.5]");
+    }
+    let pct = (fraction * 100.0).round();
+    let mut extra = Vec::new();
+    for method in r.summary.methods.keys() {
+        let mut ranked: Vec<(&GraspResult, f64)> = r
+            .grasps
+            .iter()
+            .filter(|g| &g.method == method && g.is_ok())
+            .filter_map(|g| figure(g, key).filter(|v| v.is_finite()).map(|v| (g, v)))
+            .collect();
+        if ranked.is_empty() {
+            continue;
+        }
+        ranked.sort_by(|a, b| a.1.total_cmp(&b.1).then_with(|| a.0.id.cmp(&b.0.id)));
+        if col.better == crate::columns::Better::Higher {
+            ranked.reverse();
+        }
+        let k = ((fraction * ranked.len() as f64).ceil() as usize).max(1);
+        for (label, part) in [
+            ("best", &ranked[..k]),
+            ("worst", &ranked[ranked.len() - k..]),
+        ] {
+            for (g, _) in part {
+                let mut g = (*g).clone();
+                g.method = format!("{method} ({label} {pct}% by {key})");
+                extra.push(g);
+            }
+        }
+    }
+    let mut out = Results {
+        dir: r.dir.clone(),
+        summary: r.summary.clone(),
+        grasps: r.grasps.clone(),
+    };
+    for (m, s) in harness::summary::summarize(&extra) {
+        out.summary.methods.insert(m, s);
+    }
+    out.grasps.extend(extra);
+    Ok(out)
+}

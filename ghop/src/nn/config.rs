@@ -114,14 +114,23 @@ pub struct VqVaeConfig {
     pub beta: f64,
 }
 
-/// Both G-HOP networks.
+/// Both G-HOP networks and how the interaction grid's channels are scaled for them.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GhopConfig {
     /// The denoiser.
     pub unet: UNetConfig,
-    /// The first stage; `None` would mean the object channels are given directly at 16^3
-    /// (both presets have one).
+    /// The first stage; `None`: the object channel is the `n`-frame SDF itself, averaged
+    /// from 64^3 down to 16^3 (the small preset: no VQ-VAE to train).
     pub vqvae: Option<VqVaeConfig>,
+    /// The skeletal field enters the network as `(field - mean) / std`: raw (0, 1)
+    /// officially (`norm_latent: False` in the official training configuration); the
+    /// small preset maps the field's range [0, 0.12] onto [-1, 1], as loud as the noise.
+    #[serde(default = "default_field_norm")]
+    pub field_norm: [f64; 2],
+}
+
+fn default_field_norm() -> [f64; 2] {
+    [0.0, 1.0]
 }
 
 impl UNetConfig {
@@ -151,27 +160,29 @@ impl UNetConfig {
         }
     }
 
-    /// A CPU-trainable denoiser: 32 base channels, two levels (16^3, 8^3), one residual
-    /// block per level, a transformer at 8^3 and in the middle, 384-d context
-    /// (all-MiniLM-L6-v2 sentence embeddings), GroupNorm(8).
+    /// A CPU-trainable denoiser on 1 object + 20 hand channels: 16 base channels, two
+    /// levels (16^3, 8^3), one residual block per level, a transformer at 8^3 and in the
+    /// middle, 384-d context (all-MiniLM-L6-v2 sentence embeddings), GroupNorm(8).
+    /// Measured on 2 CPU threads: forward 0.37 s at batch 2, a training step of batch 8
+    /// 6-10 s; the 32-channel variant is 3.5x slower.
     pub fn small() -> Self {
         Self {
-            in_channels: 23,
-            out_channels: 23,
+            in_channels: 21,
+            out_channels: 21,
             grid_size: 16,
-            model_channels: 32,
+            model_channels: 16,
             channel_mult: vec![1, 2],
             num_res_blocks: 1,
             attention_resolutions: vec![2],
-            num_head_channels: 32,
+            num_head_channels: 16,
             dropout: 0.1,
             context_dim: 384,
             transformer_depth: 1,
             ff_mult: 4,
             use_scale_shift_norm: true,
             resample: Resample::Isotropic,
-            time_sinusoid_dim: 32,
-            time_embed_dim: 128,
+            time_sinusoid_dim: 16,
+            time_embed_dim: 64,
             norm_groups: 8,
             norm_eps: 1e-5,
             transformer_norm_eps: 1e-6,
@@ -228,15 +239,23 @@ impl GhopConfig {
         Self {
             unet: UNetConfig::official(),
             vqvae: Some(VqVaeConfig::official()),
+            field_norm: default_field_norm(),
         }
     }
 
-    /// The configuration graspbench trains on CPU.
+    /// The configuration graspbench trains on CPU: the small UNet directly on the 16^3
+    /// SDF (1 object + 20 hand channels), no VQ-VAE.
     pub fn small() -> Self {
         Self {
             unet: UNetConfig::small(),
-            vqvae: Some(VqVaeConfig::small()),
+            vqvae: None,
+            field_norm: [0.06, 0.06],
         }
+    }
+
+    /// Object channels of the interaction grid (the VQ-VAE's latent width, or 1).
+    pub fn object_channels(&self) -> usize {
+        self.vqvae.as_ref().map_or(1, |v| v.embed_dim)
     }
 
     /// JSON text of this configuration.

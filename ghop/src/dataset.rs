@@ -1,0 +1,210 @@
+//! Training data for the prior: grasp records (graspbench's own, filtered by the
+//! harness's metrics, or a dataset's through the adapters) turned into interaction grids
+//! with their category prompts, stored as one safetensors file.
+//!
+//! `grids.safetensors`: tensor `x` (F32 `[N, C, 16, 16, 16]`), metadata `prompts` and
+//! `ids` (JSON arrays, row order) and `config` (the `GhopConfig` JSON the grids were
+//! made for: channel layout and field normalisation).
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+use anyhow::{bail, Context, Result};
+use candle_core::{Device, Tensor};
+use harness::grasp::GraspRecord;
+use harness::objects::ObjectSet;
+use harness::pose::Pose;
+
+use crate::grid::{object_sdf_tensor, Normalisation, SDF_RES};
+use crate::interaction::{self, FirstStage};
+use crate::nn::GhopConfig;
+use crate::prior::Prior;
+
+/// Interaction grids with their prompts.
+pub struct GridSet {
+    pub x: Tensor,
+    pub prompts: Vec<String>,
+    pub ids: Vec<String>,
+}
+
+/// The record's object -> hand transform (`[1, 4, 4]`) and articulation (`[1, 45]`,
+/// absolute): the open right hand's global rotation `R` about the wrist joint `J0` and
+/// `transl` place template points at `R (x - J0) + J0 + transl`, so the object enters
+/// the template frame by `x_h = R^T (x_o - J0 - transl) + J0`.
+pub fn record_pose(rec: &GraspRecord, prior: &Prior) -> Result<(Tensor, Tensor)> {
+    let h = &rec.hand;
+    if h.model != "open" || h.side.as_deref().unwrap_or("right") != "right" {
+        bail!(
+            "grasp `{}`: the prior is trained on right `open` hands (this one is {} {})",
+            rec.id,
+            h.side.as_deref().unwrap_or("right"),
+            h.model
+        );
+    }
+    if rec.object_pose.is_some() {
+        bail!(
+            "grasp `{}`: object_pose is not supported for training grids (move the hand instead)",
+            rec.id
+        );
+    }
+    let full =
+        harness::hand::kinematics::full_pose(h.global_orient.as_deref(), h.hand_pose.as_deref())
+            .map_err(|e| anyhow::anyhow!("grasp `{}`: {e}", rec.id))?;
+    let mut art: Vec<f64> = full[3..].to_vec();
+    if !h.flat_hand_mean.unwrap_or(false) {
+        let mean = harness::hand::open::hand(harness::hand::mano::Side::Right).mean_pose;
+        for (a, m) in art.iter_mut().zip(mean) {
+            *a += m;
+        }
+    }
+    let r = Pose::rotation_from_axis_angle([full[0], full[1], full[2]]);
+    let tr = h.transl.clone().unwrap_or_else(|| vec![0.0; 3]);
+    if tr.len() != 3 {
+        bail!(
+            "grasp `{}`: hand.transl has {} values, not 3",
+            rec.id,
+            tr.len()
+        );
+    }
+    let j0 = prior.hand.rest_joint(0);
+    // x_h = R^T x_o + (J0 - R^T (J0 + transl)).
+    let q: [f64; 3] = [0, 1, 2].map(|k| j0[k] + tr[k]);
+    let mut m = [0f64; 16];
+    for i in 0..3 {
+        let mut rq = 0.0;
+        for j in 0..3 {
+            m[4 * i + j] = r[j][i];
+            rq += r[j][i] * q[j];
+        }
+        m[4 * i + 3] = j0[i] - rq;
+    }
+    m[15] = 1.0;
+    let dev = &prior.device;
+    let to_f32 = |v: &[f64]| v.iter().map(|&a| a as f32).collect::<Vec<_>>();
+    Ok((
+        Tensor::from_vec(to_f32(&m), (1, 4, 4), dev)?,
+        Tensor::from_vec(to_f32(&art), (1, 45), dev)?,
+    ))
+}
+
+/// Grids of `records` (each object's SDF computed once), in record order. A record
+/// whose object is not in `objects` or whose hand cannot be used is an error naming it.
+pub fn build(
+    cfg: &GhopConfig,
+    prior: &Prior,
+    records: &[GraspRecord],
+    objects: &ObjectSet,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<GridSet> {
+    let first: FirstStage = prior.first_stage();
+    let mut sdfs: HashMap<String, (Tensor, Normalisation)> = HashMap::new();
+    let mut grids = Vec::with_capacity(records.len());
+    let mut prompts = Vec::with_capacity(records.len());
+    for (k, rec) in records.iter().enumerate() {
+        let spec = objects
+            .objects
+            .iter()
+            .find(|o| o.id == rec.object)
+            .with_context(|| {
+                format!(
+                    "grasp `{}`: object `{}` is not in the object set",
+                    rec.id, rec.object
+                )
+            })?;
+        if !sdfs.contains_key(&spec.id) {
+            let mesh = spec.load()?;
+            sdfs.insert(
+                spec.id.clone(),
+                object_sdf_tensor(&mesh, SDF_RES, &prior.device)?,
+            );
+        }
+        let (sdf_u, norm) = &sdfs[&spec.id];
+        let (m, art) = record_pose(rec, prior)?;
+        grids.push(interaction::build(
+            cfg,
+            &first,
+            &prior.hand,
+            sdf_u,
+            norm,
+            &m,
+            &art,
+        )?);
+        prompts.push(crate::text::prompt(&spec.category, false).map_err(anyhow::Error::msg)?);
+        progress(k + 1, records.len());
+    }
+    if grids.is_empty() {
+        bail!("no grasps to make training grids from");
+    }
+    Ok(GridSet {
+        x: Tensor::cat(&grids, 0)?,
+        prompts,
+        ids: records.iter().map(|r| r.id.clone()).collect(),
+    })
+}
+
+/// One set of several, in order.
+pub fn concat(parts: Vec<GridSet>) -> Result<GridSet> {
+    let mut xs = Vec::new();
+    let (mut prompts, mut ids) = (Vec::new(), Vec::new());
+    for p in parts {
+        xs.push(p.x);
+        prompts.extend(p.prompts);
+        ids.extend(p.ids);
+    }
+    if xs.is_empty() {
+        bail!("no grids");
+    }
+    Ok(GridSet {
+        x: Tensor::cat(&xs, 0)?,
+        prompts,
+        ids,
+    })
+}
+
+/// Writes `set` (and the configuration it was made for) to `path`.
+pub fn save(set: &GridSet, cfg: &GhopConfig, path: &Path) -> Result<()> {
+    let mut meta = BTreeMap::new();
+    meta.insert("prompts".to_string(), serde_json::to_string(&set.prompts)?);
+    meta.insert("ids".to_string(), serde_json::to_string(&set.ids)?);
+    meta.insert("config".to_string(), cfg.to_json()?);
+    let data = [("x", set.x.clone())];
+    safetensors::serialize_to_file(
+        data.iter().map(|(n, t)| (*n, t)),
+        Some(meta.into_iter().collect()),
+        path,
+    )
+    .with_context(|| format!("{}: cannot write", path.display()))
+}
+
+/// Reads a grid set and the configuration it was made for.
+pub fn load(path: &Path, device: &Device) -> Result<(GridSet, GhopConfig)> {
+    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let (_, meta) = safetensors::SafeTensors::read_metadata(&bytes)
+        .with_context(|| format!("{}: not a safetensors file", path.display()))?;
+    let meta = meta.metadata().clone().unwrap_or_default();
+    let get = |k: &str| {
+        meta.get(k).with_context(|| {
+            format!(
+                "{}: metadata `{k}` missing (not written by `graspbench ghop dataset`)",
+                path.display()
+            )
+        })
+    };
+    let prompts: Vec<String> = serde_json::from_str(get("prompts")?)?;
+    let ids: Vec<String> = serde_json::from_str(get("ids")?)?;
+    let cfg = GhopConfig::from_json(get("config")?)?;
+    let tensors = candle_core::safetensors::load_buffer(&bytes, device)?;
+    let x = tensors
+        .get("x")
+        .with_context(|| format!("{}: tensor `x` missing", path.display()))?
+        .clone();
+    if x.dim(0)? != prompts.len() || ids.len() != prompts.len() {
+        bail!(
+            "{}: {} grids but {} prompts",
+            path.display(),
+            x.dim(0)?,
+            prompts.len()
+        );
+    }
+    Ok((GridSet { x, prompts, ids }, cfg))
+}

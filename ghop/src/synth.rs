@@ -1,0 +1,489 @@
+//! G-HOP grasp synthesis (`shared/GHOP.md`, "Grasp synthesis"): score distillation of
+//! the prior into an object -> hand transform and an articulation, the ranking score,
+//! and refinement on the real mesh. Registered as the generator `ghop`.
+
+use std::sync::{Arc, OnceLock};
+
+use baselines::heuristic::axis_angle;
+use baselines::random::Rng;
+use candle_core::{DType, Device, Tensor, Var};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use harness::generate::{GenerateOptions, GraspGenerator, Prepared, Target};
+use harness::grasp::{GraspRecord, HandSpec};
+use harness::hand::mano::Side;
+use harness::hand::skinned::NO_ZONE;
+use harness::mesh::Vec3;
+use harness::placement::SignedDistance;
+use harness::{Error, Result};
+
+use crate::diffusion::{seeded_noise, Guided, GUIDANCE};
+use crate::fit::frame_centre;
+use crate::grid::{object_sdf_tensor, Normalisation, N_SCALE, SDF_RES};
+use crate::hand::{matrix_to_6d, rotation_6d};
+use crate::interaction;
+use crate::prior::{max_step, rank_scores, sds_loss, Prior};
+
+/// Synthesis settings (GHOP.md's by default).
+#[derive(Clone, Debug)]
+pub struct SynthOptions {
+    /// SDS iterations (500).
+    pub iterations: usize,
+    /// AdamW learning rate, cosine-decayed to `lr_end`.
+    pub lr: f64,
+    pub lr_end: f64,
+    /// Classifier-free guidance scale and channels.
+    pub guidance: f64,
+    pub guided: Guided,
+    /// Smallest respaced step drawn (25).
+    pub min_step: usize,
+    /// Refinement steps on the real mesh (101; 0 = `--no-refine`).
+    pub refine_steps: usize,
+    /// Ranking: respaced indices (all 100) and noise draws per index (5).
+    pub rank_steps: Vec<usize>,
+    pub rank_draws: usize,
+}
+
+impl Default for SynthOptions {
+    fn default() -> Self {
+        SynthOptions {
+            iterations: 500,
+            lr: 1e-2,
+            lr_end: 1e-4,
+            guidance: GUIDANCE,
+            guided: Guided::All,
+            min_step: 25,
+            refine_steps: 101,
+            rank_steps: (0..100).collect(),
+            rank_draws: 5,
+        }
+    }
+}
+
+/// The `ghop` generator over a prior (the shipped one unless `--weights`).
+pub struct Ghop {
+    prior: Arc<OnceLock<std::result::Result<Prior, String>>>,
+    weights: Option<std::path::PathBuf>,
+    pub options: SynthOptions,
+}
+
+impl Ghop {
+    pub fn new(weights: Option<std::path::PathBuf>, options: SynthOptions) -> Ghop {
+        Ghop {
+            prior: Arc::new(OnceLock::new()),
+            weights,
+            options,
+        }
+    }
+
+    fn prior(&self) -> Result<&Prior> {
+        self.prior
+            .get_or_init(|| {
+                let r = match &self.weights {
+                    Some(w) => Prior::load(w, &Device::Cpu),
+                    None => Prior::shipped(&Device::Cpu),
+                };
+                r.map_err(|e| format!("{e:#}"))
+            })
+            .as_ref()
+            .map_err(|e| Error::input(format!("G-HOP prior: {e}")))
+    }
+}
+
+impl GraspGenerator for Ghop {
+    fn name(&self) -> &'static str {
+        "ghop"
+    }
+
+    fn summary(&self) -> &'static str {
+        "G-HOP: score distillation from the hand-object diffusion prior, ranked, refined on the mesh"
+    }
+
+    fn needs(&self) -> &'static str {
+        "nothing (the shipped small prior); --weights for others"
+    }
+
+    fn prepare(&self, target: &Target) -> Result<Box<dyn Prepared + '_>> {
+        let prior = self.prior()?;
+        let what = &target.spec.id;
+        let (sdf_u, norm) = object_sdf_tensor(target.mesh, SDF_RES, &prior.device)
+            .map_err(|e| Error::input(format!("object `{what}`: {e:#}")))?;
+        let prompt = crate::text::prompt(&target.spec.category, false).map_err(Error::input)?;
+        let cond = prior.context(std::slice::from_ref(&prompt)).map_err(|e| {
+            Error::input(format!(
+                "object `{what}` (category `{}`): {e:#}",
+                target.spec.category
+            ))
+        })?;
+        let uncond = prior
+            .context(&[String::new()])
+            .map_err(|e| Error::input(format!("{e:#}")))?;
+        let sdf = SignedDistance::new(target.mesh, what)?.with_sign_grid(target.mesh, 32);
+        Ok(Box::new(PreparedObject {
+            prior,
+            options: &self.options,
+            sdf_u,
+            norm,
+            cond,
+            uncond,
+            prompt,
+            sdf,
+        }))
+    }
+}
+
+struct PreparedObject<'a> {
+    prior: &'a Prior,
+    options: &'a SynthOptions,
+    sdf_u: Tensor,
+    norm: Normalisation,
+    cond: Tensor,
+    uncond: Tensor,
+    prompt: String,
+    sdf: SignedDistance,
+}
+
+/// Result of the SDS stage: object -> hand rotation and translation (metres) and the
+/// articulation, with the SDS loss trace's first and last values.
+pub struct SdsResult {
+    pub rotation: [[f64; 3]; 3],
+    pub translation: Vec3,
+    pub articulation: Vec<f64>,
+    pub loss_first: f64,
+    pub loss_last: f64,
+}
+
+impl Prepared for PreparedObject<'_> {
+    fn grasp(&self, _index: usize, seed: u64, opts: &GenerateOptions) -> Result<GraspRecord> {
+        if opts.side != Side::Right || opts.hand_model != "open" {
+            return Err(Error::input(
+                "the ghop generator makes right `open` hands (its prior was trained on them)",
+            ));
+        }
+        let run = || -> anyhow::Result<GraspRecord> {
+            let sds = sds(
+                self.prior,
+                &self.sdf_u,
+                &self.norm,
+                &self.cond,
+                &self.uncond,
+                self.options,
+                seed,
+            )?;
+            let x = grid_of(self.prior, &self.sdf_u, &self.norm, &sds)?;
+            let score = rank_scores(
+                self.prior,
+                &x,
+                &self.cond,
+                &self.options.rank_steps,
+                self.options.rank_draws,
+                seed,
+            )?[0];
+            let (spec, refine) =
+                hand_in_object_frame(self.prior, &sds, &self.sdf, self.options.refine_steps)?;
+            Ok(GraspRecord {
+                schema: None,
+                id: String::new(),
+                object: String::new(),
+                method: String::new(),
+                seed: None,
+                hand: spec,
+                object_pose: None,
+                score: Some(score),
+                meta: Some(serde_json::json!({
+                    "prompt": self.prompt,
+                    "sds_iterations": self.options.iterations,
+                    "sds_loss_first": sds.loss_first,
+                    "sds_loss_last": sds.loss_last,
+                    "refine_steps": self.options.refine_steps,
+                    "refine_loss_first": refine.0,
+                    "refine_loss_last": refine.1,
+                    "score": "G-HOP ranking: mean 0.5 sum(((1 - abar)(eps_hat - eps))^2), lower is better",
+                })),
+            })
+        };
+        run().map_err(|e| Error::input(format!("{e:#}")))
+    }
+}
+
+/// A uniformly random rotation (normalised Gaussian quaternion) from `rng`.
+fn random_rotation(rng: &mut Rng) -> [[f64; 3]; 3] {
+    loop {
+        let q = [rng.normal(), rng.normal(), rng.normal(), rng.normal()];
+        if let Some(r) = harness::pose::Pose::rotation_from_quat_wxyz(q) {
+            return r;
+        }
+    }
+}
+
+fn tensor_f32(v: &[f64], shape: &[usize], dev: &Device) -> candle_core::Result<Tensor> {
+    Tensor::from_vec(v.iter().map(|&x| x as f32).collect::<Vec<_>>(), shape, dev)
+}
+
+/// `[1, 4, 4]` object -> hand transform from the 6D rotation and the object centre's
+/// offset from the hand frame's centre (n-units): `t = c + 0.2 delta - R centre`.
+fn object_to_hand(
+    r6: &Tensor,
+    delta: &Tensor,
+    centre: Vec3,
+    c: Vec3,
+) -> candle_core::Result<Tensor> {
+    let dev = r6.device();
+    let r = rotation_6d(r6)?; // [1, 3, 3]
+    let centre_t = tensor_f32(&centre, &[1, 3, 1], dev)?;
+    let c_t = tensor_f32(&c, &[1, 3, 1], dev)?;
+    let t = ((c_t + delta.reshape((1, 3, 1))?.affine(N_SCALE, 0.0)?)? - r.matmul(&centre_t)?)?;
+    let top = Tensor::cat(&[&r, &t], 2)?;
+    let bottom = Tensor::new(&[[[0f32, 0.0, 0.0, 1.0]]], dev)?;
+    Tensor::cat(&[&top, &bottom], 1)
+}
+
+/// Score distillation from a seeded start (GHOP.md's initialisation and loop).
+pub fn sds(
+    prior: &Prior,
+    sdf_u: &Tensor,
+    norm: &Normalisation,
+    cond: &Tensor,
+    uncond: &Tensor,
+    o: &SynthOptions,
+    seed: u64,
+) -> anyhow::Result<SdsResult> {
+    let dev = &prior.device;
+    let mut rng = Rng::new(seed);
+    let r0 = random_rotation(&mut rng);
+    let d0: Vec<f64> = (0..3).map(|_| rng.range(-0.25, 0.25)).collect();
+    let r6 = Var::from_tensor(&tensor_f32(&matrix_to_6d(&r0), &[1, 6], dev)?)?;
+    let delta = Var::from_tensor(&tensor_f32(&d0, &[1, 3], dev)?)?;
+    let theta = Var::from_tensor(&prior.hand.mean_pose().unsqueeze(0)?)?;
+    let mut opt = AdamW::new(
+        vec![r6.clone(), delta.clone(), theta.clone()],
+        ParamsAdamW {
+            lr: o.lr,
+            weight_decay: 0.01,
+            ..Default::default()
+        },
+    )?;
+    let c = frame_centre(&prior.hand);
+    let first = prior.first_stage();
+    let oc = prior.cfg.object_channels();
+    let (mut loss_first, mut loss_last) = (f64::NAN, f64::NAN);
+    for it in 0..o.iterations {
+        let frac = it as f64 / o.iterations.max(1) as f64;
+        opt.set_learning_rate(
+            o.lr_end + 0.5 * (o.lr - o.lr_end) * (1.0 + (std::f64::consts::PI * frac).cos()),
+        );
+        let m = object_to_hand(r6.as_tensor(), delta.as_tensor(), norm.centre, c)?;
+        let x = interaction::build(
+            &prior.cfg,
+            &first,
+            &prior.hand,
+            sdf_u,
+            norm,
+            &m,
+            theta.as_tensor(),
+        )?;
+        let min_obj = f64::from(x.narrow(1, 0, oc)?.min_all()?.to_scalar::<f32>()?);
+        let hi = max_step(min_obj).max(o.min_step);
+        let i = o.min_step + rng.below(hi - o.min_step + 1);
+        let noise = seeded_noise(x.dims(), rng.next_u64(), DType::F32, dev)?;
+        let xd = x.detach();
+        let x_t = prior.respaced.q_sample(&xd, i, &noise)?;
+        let eps = prior.guided_eps(&x_t, i, cond, uncond, o.guidance, &o.guided)?;
+        let x0 = prior
+            .respaced
+            .x0_from_eps(&x_t, i, &eps)?
+            .clamp(-1.0, 1.0)?;
+        let loss = sds_loss(&x, &x0, prior.respaced.alphas_cumprod[i], oc)?;
+        let l = f64::from(loss.to_scalar::<f32>()?);
+        if it == 0 {
+            loss_first = l;
+        }
+        loss_last = l;
+        opt.backward_step(&loss)?;
+    }
+    let r = rotation_6d(r6.as_tensor())?.squeeze(0)?.to_vec2::<f32>()?;
+    let rotation = std::array::from_fn(|i| std::array::from_fn(|j| f64::from(r[i][j])));
+    let m = object_to_hand(r6.as_tensor(), delta.as_tensor(), norm.centre, c)?
+        .squeeze(0)?
+        .to_vec2::<f32>()?;
+    Ok(SdsResult {
+        rotation,
+        translation: [0, 1, 2].map(|k| f64::from(m[k][3])),
+        articulation: theta
+            .as_tensor()
+            .flatten_all()?
+            .to_vec1::<f32>()?
+            .into_iter()
+            .map(f64::from)
+            .collect(),
+        loss_first,
+        loss_last,
+    })
+}
+
+/// The interaction grid `[1, C, 16^3]` of an SDS result.
+pub fn grid_of(
+    prior: &Prior,
+    sdf_u: &Tensor,
+    norm: &Normalisation,
+    s: &SdsResult,
+) -> anyhow::Result<Tensor> {
+    let dev = &prior.device;
+    let mut m = [0f64; 16];
+    for i in 0..3 {
+        for j in 0..3 {
+            m[4 * i + j] = s.rotation[i][j];
+        }
+        m[4 * i + 3] = s.translation[i];
+    }
+    m[15] = 1.0;
+    let m = tensor_f32(&m, &[1, 4, 4], dev)?;
+    let theta = tensor_f32(&s.articulation, &[1, 45], dev)?;
+    Ok(interaction::build(
+        &prior.cfg,
+        &prior.first_stage(),
+        &prior.hand,
+        sdf_u,
+        norm,
+        &m,
+        &theta,
+    )?)
+}
+
+/// The hand of an SDS result in the object's frame, refined on the mesh for `steps`
+/// Adam steps (lr 1e-3): `0.1 MSE(verts, verts_0) + missed contact + penetration`, all
+/// in cm^2 — missed contact: per contact zone, the squared distance of its closest vertex
+/// when that vertex is outside and within 5 cm; penetration: the squared depth of every
+/// inside vertex. Distances come from the mesh's exact signed distance, linearised at
+/// each step (value plus gradient direction) so that they differentiate.
+/// Returns the record's hand and the refinement loss before/after.
+pub fn hand_in_object_frame(
+    prior: &Prior,
+    s: &SdsResult,
+    sdf: &SignedDistance,
+    steps: usize,
+) -> anyhow::Result<(HandSpec, (f64, f64))> {
+    let dev = &prior.device;
+    // Object frame: v_o = R^T (v_h - t) = Rh v_h + th.
+    let rt = transpose(&s.rotation);
+    let th: Vec3 = {
+        let q = mat_vec(&rt, s.translation);
+        [-q[0], -q[1], -q[2]]
+    };
+    let r6 = Var::from_tensor(&tensor_f32(&matrix_to_6d(&rt), &[1, 6], dev)?)?;
+    let tv = Var::from_tensor(&tensor_f32(&th, &[1, 3], dev)?)?;
+    let theta = Var::from_tensor(&tensor_f32(&s.articulation, &[1, 45], dev)?)?;
+    let zones = &harness::hand::open::hand(Side::Right).contact_zones;
+    let posed = |r6: &Tensor, t: &Tensor, theta: &Tensor| -> candle_core::Result<Tensor> {
+        let v = prior.hand.forward(theta)?.vertices; // [1, V, 3]
+        let r = rotation_6d(r6)?;
+        v.matmul(&r.transpose(1, 2)?)?
+            .broadcast_add(&t.unsqueeze(1)?)
+    };
+    let v0 = posed(r6.as_tensor(), tv.as_tensor(), theta.as_tensor())?.detach();
+    let mut opt = AdamW::new(
+        vec![r6.clone(), tv.clone(), theta.clone()],
+        ParamsAdamW {
+            lr: 1e-3,
+            weight_decay: 0.0,
+            ..Default::default()
+        },
+    )?;
+    let (mut first, mut last) = (f64::NAN, f64::NAN);
+    for step in 0..steps {
+        let v = posed(r6.as_tensor(), tv.as_tensor(), theta.as_tensor())?;
+        let vs = v.squeeze(0)?.to_vec2::<f32>()?;
+        // Per vertex: signed distance (m) and its gradient direction.
+        let mut d = vec![0f64; vs.len()];
+        let mut g = vec![[0f64; 3]; vs.len()];
+        for (k, p) in vs.iter().enumerate() {
+            let p = [p[0], p[1], p[2]].map(f64::from);
+            if let Some((dist, c)) = sdf.closest_within(p, 0.05) {
+                let dir = [p[0] - c[0], p[1] - c[1], p[2] - c[2]];
+                let n = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2])
+                    .sqrt()
+                    .max(1e-12);
+                let sgn = if dist < 0.0 { -1.0 } else { 1.0 };
+                d[k] = dist;
+                g[k] = dir.map(|x| sgn * x / n);
+            } else {
+                d[k] = f64::INFINITY;
+            }
+        }
+        // Loss terms as weights on linearised distances: sum_k a_k (d_k + g_k.(v - v*))^2.
+        let mut weight = vec![0f32; vs.len()];
+        for (k, &dk) in d.iter().enumerate() {
+            if dk < 0.0 {
+                weight[k] = 1.0;
+            }
+        }
+        for zone in 0..6u8 {
+            let best = (0..vs.len())
+                .filter(|&k| zones[k] == zone && zones[k] != NO_ZONE)
+                .min_by(|&a, &b| d[a].total_cmp(&d[b]));
+            if let Some(k) = best.filter(|&k| d[k] > 0.0 && d[k] < 0.05) {
+                weight[k] += 1.0;
+            }
+        }
+        let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
+        let dt = tensor_f32(
+            &d.iter().map(|&x| finite(x) * 100.0).collect::<Vec<_>>(),
+            &[1, vs.len()],
+            dev,
+        )?;
+        let gt = tensor_f32(
+            &g.iter().flatten().copied().collect::<Vec<_>>(),
+            &[1, vs.len(), 3],
+            dev,
+        )?;
+        let wt = Tensor::from_vec(weight, (1, vs.len()), dev)?;
+        let lin = (dt + ((&v - v.detach())? * gt)?.sum(2)?.affine(100.0, 0.0)?)?;
+        let contact = (lin.sqr()? * wt)?.sum_all()?;
+        let damp = ((&v - &v0)?.affine(100.0, 0.0)?.sqr()?.mean_all()? * 0.1)?;
+        let loss = (contact + damp)?;
+        let l = f64::from(loss.to_scalar::<f32>()?);
+        if step == 0 {
+            first = l;
+        }
+        last = l;
+        opt.backward_step(&loss)?;
+    }
+    let r = rotation_6d(r6.as_tensor())?.squeeze(0)?.to_vec2::<f32>()?;
+    let r: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| f64::from(r[i][j])));
+    let t = tv.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+    let t: Vec3 = [0, 1, 2].map(|k| f64::from(t[k]));
+    // MANO's global rotation turns about the wrist joint J0: v = R (v_h - J0) + J0 + transl
+    // must equal R v_h + t, so transl = t + R J0 - J0.
+    let j0 = prior.hand.rest_joint(0);
+    let rj = mat_vec(&r, j0);
+    let transl = [0, 1, 2].map(|k| t[k] + rj[k] - j0[k]);
+    let articulation: Vec<f64> = theta
+        .as_tensor()
+        .flatten_all()?
+        .to_vec1::<f32>()?
+        .into_iter()
+        .map(f64::from)
+        .collect();
+    let spec = HandSpec {
+        model: "open".into(),
+        side: Some("right".into()),
+        global_orient: Some(axis_angle(&r).to_vec()),
+        hand_pose: Some(articulation),
+        transl: Some(transl.to_vec()),
+        flat_hand_mean: Some(true),
+        ..HandSpec::default()
+    };
+    Ok((spec, (first, last)))
+}
+
+fn transpose(a: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    std::array::from_fn(|i| std::array::from_fn(|j| a[j][i]))
+}
+
+fn mat_vec(m: &[[f64; 3]; 3], p: Vec3) -> Vec3 {
+    [0, 1, 2].map(|a| m[a][0] * p[0] + m[a][1] * p[1] + m[a][2] * p[2])
+}
+
+/// Registers `ghop` with the shipped prior and GHOP.md's settings.
+pub fn register(registry: &mut harness::generate::Registry) {
+    registry.register(Box::new(Ghop::new(None, SynthOptions::default())));
+}
