@@ -28,23 +28,27 @@ pub struct GridSet {
 }
 
 /// The record's object -> hand transform (`[1, 4, 4]`) and articulation (`[1, 45]`,
-/// absolute): the open right hand's global rotation `R` about the wrist joint `J0` and
-/// `transl` place template points at `R (x - J0) + J0 + transl`, so the object enters
-/// the template frame by `x_h = R^T (x_o - J0 - transl) + J0`.
+/// absolute). The right hand's global rotation `R` about the wrist joint `J0` and
+/// `transl` place template points at `x_g = R (x - J0) + J0 + transl` in the grasp
+/// frame, where the object sits at `x_g = P x_o` (`object_pose`, identity when absent),
+/// so the object enters the template frame by `x_h = R^T (P x_o - J0 - transl) + J0`.
+///
+/// `open` hands are read as they are. `mano` hands (what the dataset adapters write) are
+/// read onto the open hand's skeleton, which is MANO's mean-shape rest skeleton: exact
+/// for betas 0 (other betas are ignored), and only with `flat_hand_mean: true`, since
+/// MANO's own mean pose is in the licensed file.
 pub fn record_pose(rec: &GraspRecord, prior: &Prior) -> Result<(Tensor, Tensor)> {
     let h = &rec.hand;
-    if h.model != "open" || h.side.as_deref().unwrap_or("right") != "right" {
+    let side = h.side.as_deref().unwrap_or("right");
+    let usable = side == "right"
+        && (h.model == "open" || (h.model == "mano" && h.flat_hand_mean == Some(true)));
+    if !usable {
         bail!(
-            "grasp `{}`: the prior is trained on right `open` hands (this one is {} {})",
+            "grasp `{}`: the prior takes right `open` hands, or right `mano` hands with \
+             flat_hand_mean true (this one: {side} {}, flat_hand_mean {:?})",
             rec.id,
-            h.side.as_deref().unwrap_or("right"),
-            h.model
-        );
-    }
-    if rec.object_pose.is_some() {
-        bail!(
-            "grasp `{}`: object_pose is not supported for training grids (move the hand instead)",
-            rec.id
+            h.model,
+            h.flat_hand_mean
         );
     }
     let full =
@@ -66,17 +70,27 @@ pub fn record_pose(rec: &GraspRecord, prior: &Prior) -> Result<(Tensor, Tensor)>
             tr.len()
         );
     }
+    let obj = rec
+        .pose()
+        .map_err(|e| anyhow::anyhow!("grasp `{}`: object_pose: {e}", rec.id))?;
     let j0 = prior.hand.rest_joint(0);
-    // x_h = R^T x_o + (J0 - R^T (J0 + transl)).
+    // Hand part: x_h = R^T x_g + (J0 - R^T (J0 + transl)); then x_g = P x_o.
     let q: [f64; 3] = [0, 1, 2].map(|k| j0[k] + tr[k]);
-    let mut m = [0f64; 16];
+    let mut a = [[0f64; 4]; 3];
     for i in 0..3 {
         let mut rq = 0.0;
         for j in 0..3 {
-            m[4 * i + j] = r[j][i];
+            a[i][j] = r[j][i];
             rq += r[j][i] * q[j];
         }
-        m[4 * i + 3] = j0[i] - rq;
+        a[i][3] = j0[i] - rq;
+    }
+    let mut m = [0f64; 16];
+    for i in 0..3 {
+        for j in 0..3 {
+            m[4 * i + j] = (0..3).map(|k| a[i][k] * obj.rotation[k][j]).sum();
+        }
+        m[4 * i + 3] = (0..3).map(|k| a[i][k] * obj.translation[k]).sum::<f64>() + a[i][3];
     }
     m[15] = 1.0;
     let dev = &prior.device;

@@ -74,6 +74,62 @@ fn record_pose_maps_the_record_hand_to_the_template_frame() {
     }
 }
 
+/// A dataset's record (a `mano` hand with flat_hand_mean, the object moved by
+/// `object_pose`) gives the grid of the same grasp as an `open` record in the object's
+/// frame; a MANO hand without flat_hand_mean is refused by id.
+#[test]
+fn mano_records_with_an_object_pose_give_the_same_grid() {
+    let p = prior();
+    let mesh = sphere();
+    let (sdf_u, norm) = object_sdf_tensor(&mesh, SDF_RES, &Device::Cpu).unwrap();
+    let rec = heuristic_grasp(&mesh, 4);
+    let grid = |rec: &GraspRecord| {
+        let (m, art) = record_pose(rec, p).unwrap();
+        interaction::build(&p.cfg, &p.first_stage(), &p.hand, &sdf_u, &norm, &m, &art).unwrap()
+    };
+    let want = grid(&rec);
+    // Move object and hand together by a rigid motion G: object_pose = G, and the hand's
+    // global rotation and translation composed with G (about the wrist joint J0).
+    let g_rot = harness::pose::Pose::rotation_from_axis_angle([0.3, -1.1, 0.4]);
+    let g_t = [0.2, -0.05, 0.7];
+    let go = rec.hand.global_orient.clone().unwrap();
+    let r = harness::pose::Pose::rotation_from_axis_angle([go[0], go[1], go[2]]);
+    let gr: [[f64; 3]; 3] = std::array::from_fn(|i| {
+        std::array::from_fn(|j| (0..3).map(|k| g_rot[i][k] * r[k][j]).sum())
+    });
+    // x' = G (R (x - J0) + J0 + t) + g_t = (G R)(x - J0) + J0 + t', t' = G (J0 + t) + g_t - J0.
+    let j0 = p.hand.rest_joint(0);
+    let t = rec.hand.transl.clone().unwrap();
+    let t2: Vec<f64> = (0..3)
+        .map(|i| (0..3).map(|k| g_rot[i][k] * (j0[k] + t[k])).sum::<f64>() + g_t[i] - j0[i])
+        .collect();
+    let mut moved = rec.clone();
+    moved.hand.model = "mano".into();
+    moved.hand.global_orient = Some(baselines::heuristic::axis_angle(&gr).to_vec());
+    moved.hand.transl = Some(t2);
+    moved.object_pose = Some(
+        serde_json::from_value(serde_json::json!({
+            "rotation": g_rot,
+            "translation": g_t,
+        }))
+        .unwrap(),
+    );
+    let got = grid(&moved);
+    let diff = (got - want)
+        .unwrap()
+        .abs()
+        .unwrap()
+        .max_all()
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap();
+    assert!(diff < 1e-3, "grids differ by {diff}");
+    let mut bad = moved.clone();
+    bad.hand.flat_hand_mean = None;
+    let e = record_pose(&bad, p).unwrap_err().to_string();
+    assert!(e.contains(&bad.id) && e.contains("flat_hand_mean"), "{e}");
+}
+
 #[test]
 fn dynamic_threshold_matches_ghop_md() {
     // a = clamp((min + 0.2) / -0.8, 0, 1); max_step = int(100 (0.25 (1 - a) + 0.75 a)).
