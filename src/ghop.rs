@@ -132,44 +132,21 @@ pub fn config_named(name: &str) -> Result<GhopConfig> {
 }
 
 /// Ids of the grasps an eval folder scores as good: status ok, in contact, max depth
-/// at most `max_depth_cm`, held (sim_success 1).
+/// at most `max_depth_cm`, held in the drop test.
 fn good_ids(dir: &Path, max_depth_cm: f64) -> Result<std::collections::HashSet<String>> {
-    let path = dir.join("grasps.csv");
-    let text = std::fs::read_to_string(&path).with_context(|| {
-        format!(
-            "{}: cannot read (a `graspbench eval` output folder?)",
-            path.display()
-        )
-    })?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| *h == name)
-            .with_context(|| format!("{}: no column `{name}`", path.display()))
-    };
-    let (id, status, contact, depth, held) = (
-        col("id")?,
-        col("status")?,
-        col("contact")?,
-        col("max_depth_cm")?,
-        col("sim_success")?,
-    );
-    let mut keep = std::collections::HashSet::new();
-    for line in lines {
-        let f: Vec<&str> = line.split(',').collect();
-        let good = f.get(status) == Some(&"ok")
-            && f.get(contact) == Some(&"1")
-            && f.get(held) == Some(&"1")
-            && f.get(depth)
-                .and_then(|d| d.parse::<f64>().ok())
-                .is_some_and(|d| d <= max_depth_cm);
-        if good {
-            keep.insert(f[id].to_string());
-        }
-    }
-    Ok(keep)
+    use reports::load::figure;
+    let results = reports::load::load(dir)?;
+    Ok(results
+        .grasps
+        .into_iter()
+        .filter(|g| {
+            g.is_ok()
+                && figure(g, "contact") == Some(1.0)
+                && figure(g, "sim_success") == Some(1.0)
+                && figure(g, "max_depth_cm").is_some_and(|d| d <= max_depth_cm)
+        })
+        .map(|g| g.id)
+        .collect())
 }
 
 fn read_records(path: &Path) -> Result<Vec<GraspRecord>> {
@@ -262,7 +239,22 @@ fn train(a: TrainArgs) -> Result<i32> {
     let mut prior = untrained(&cfg)?;
     // candle's CPU generator cannot be seeded: draw the initial weights from the run's seed.
     ghop::train::reseed_parameters(&prior.varmap, a.seed)?;
-    let ctx_all = prior.context(&set.prompts)?; // [N, 1, D]
+    // Each distinct prompt embedded once, then one row per grid: [N, 1, D].
+    let distinct: Vec<String> = set
+        .prompts
+        .iter()
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .cloned()
+        .collect();
+    let rows: Vec<u32> = set
+        .prompts
+        .iter()
+        .map(|p| distinct.binary_search(p).expect("a distinct prompt") as u32)
+        .collect();
+    let ctx_all = prior
+        .context(&distinct)?
+        .index_select(&Tensor::from_vec(rows, set.prompts.len(), &Device::Cpu)?, 0)?;
     let uncond = prior.context(&[String::new()])?.squeeze(0)?; // [1, D]
     let n = set.prompts.len();
     let ckpt = ghop::train::Checkpoint::new(a.out.with_extension("ckpt"));
@@ -300,7 +292,7 @@ fn train(a: TrainArgs) -> Result<i32> {
         Some(&ckpt),
         |step| {
             let mut r = ghop::train::SplitMix64(ghop::train::step_seed(seed ^ 0xDA7A, step));
-            let idx: Vec<u32> = (0..batch).map(|_| r.below(n as u64) as u32).collect();
+            let idx: Vec<u32> = (0..batch).map(|_| r.below(n) as u32).collect();
             let idx = Tensor::from_vec(idx, batch, &Device::Cpu)?;
             Ok((x.index_select(&idx, 0)?, ctx_all.index_select(&idx, 0)?))
         },

@@ -13,30 +13,41 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// `graspbench generate --objects builtin:primitives --out OUT ARGS...`, which must
+/// succeed: the records written and the log.
+fn generate(out: &std::path::Path, args: &[&str]) -> (String, String) {
+    let mut all = vec![
+        "generate",
+        "--objects",
+        "builtin:primitives",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    all.extend_from_slice(args);
+    let o = graspbench(&all);
+    assert!(o.status.success(), "{}", stderr(&o));
+    (std::fs::read_to_string(out).unwrap(), stderr(&o))
+}
+
 /// The same seed gives the same records whatever the thread count; a rerun into the
 /// same file keeps what is there; every record is a valid grasp with its own seed.
 #[test]
 fn generate_is_deterministic_and_resumes() {
     let dir = tempfile::tempdir().unwrap();
     let run = |name: &str, threads: &str| {
-        let out = dir.path().join(name);
-        let o = graspbench(&[
-            "generate",
-            "--method",
-            "heuristic",
-            "--objects",
-            "builtin:primitives",
-            "-n",
-            "1",
-            "--seed",
-            "3",
-            "--threads",
-            threads,
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        assert!(o.status.success(), "{}", stderr(&o));
-        (std::fs::read_to_string(&out).unwrap(), stderr(&o))
+        generate(
+            &dir.path().join(name),
+            &[
+                "--method",
+                "heuristic",
+                "-n",
+                "1",
+                "--seed",
+                "3",
+                "--threads",
+                threads,
+            ],
+        )
     };
     let (a, _) = run("a.jsonl", "1");
     let (b, _) = run("b.jsonl", "2");
@@ -60,13 +71,9 @@ fn generate_is_deterministic_and_resumes() {
 fn ghop_is_deterministic_across_thread_counts() {
     let dir = tempfile::tempdir().unwrap();
     let run = |name: &str, threads: &str| {
-        let out = dir.path().join(name);
-        let o = graspbench(&[
-            "generate",
+        let args = [
             "--method",
             "ghop",
-            "--objects",
-            "builtin:primitives",
             "-n",
             "2",
             "--seed",
@@ -80,11 +87,8 @@ fn ghop_is_deterministic_across_thread_counts() {
             "--rank-draws",
             "1",
             "--no-refine",
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        assert!(o.status.success(), "{}", stderr(&o));
-        std::fs::read_to_string(&out).unwrap()
+        ];
+        generate(&dir.path().join(name), &args).0
     };
     let (a, b) = (run("a.jsonl", "1"), run("b.jsonl", "2"));
     assert_eq!(a, b);

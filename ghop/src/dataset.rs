@@ -115,16 +115,12 @@ pub fn build(
     let mut grids = Vec::with_capacity(records.len());
     let mut prompts = Vec::with_capacity(records.len());
     for (k, rec) in records.iter().enumerate() {
-        let spec = objects
-            .objects
-            .iter()
-            .find(|o| o.id == rec.object)
-            .with_context(|| {
-                format!(
-                    "grasp `{}`: object `{}` is not in the object set",
-                    rec.id, rec.object
-                )
-            })?;
+        let spec = objects.get(&rec.object).with_context(|| {
+            format!(
+                "grasp `{}`: object `{}` is not in the object set",
+                rec.id, rec.object
+            )
+        })?;
         if !sdfs.contains_key(&spec.id) {
             let mesh = spec.load()?;
             sdfs.insert(

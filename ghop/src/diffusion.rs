@@ -146,6 +146,24 @@ pub fn space_timesteps(num: usize, count: usize) -> Vec<usize> {
 /// per batch element) under a conditioning.
 pub trait Denoiser<C> {
     fn eps(&self, x: &Tensor, t: &Tensor, cond: &C) -> Result<Tensor>;
+
+    /// Classifier-free guided epsilon (`scale` 1: the conditional one alone). A network
+    /// may override it to run both conditionings in one batch.
+    fn guided_eps(
+        &self,
+        x: &Tensor,
+        t: &Tensor,
+        cond: &C,
+        uncond: &C,
+        scale: f64,
+        guided: &Guided,
+    ) -> Result<Tensor> {
+        let e_c = self.eps(x, t, cond)?;
+        if scale == 1.0 {
+            return Ok(e_c);
+        }
+        guide(&e_c, &self.eps(x, t, uncond)?, scale, guided)
+    }
 }
 
 /// Classifier-free guidance: which channels the guided combination applies to.
@@ -189,13 +207,7 @@ pub fn ddim_sample<C, D: Denoiser<C>>(
     let mut x = x_t;
     for i in (0..schedule.len()).rev() {
         let t = Tensor::full(schedule.timesteps[i] as u32, b, x.device())?;
-        let e_c = model.eps(&x, &t, cond)?;
-        let eps = if scale == 1.0 {
-            e_c
-        } else {
-            let e_u = model.eps(&x, &t, uncond)?;
-            guide(&e_c, &e_u, scale, guided)?
-        };
+        let eps = model.guided_eps(&x, &t, cond, uncond, scale, guided)?;
         // Detached: a network with trainable weights would otherwise chain every step's
         // graph.
         x = schedule.ddim_step(&x, i, &eps)?.detach();
@@ -207,14 +219,8 @@ pub fn ddim_sample<C, D: Denoiser<C>>(
 /// SplitMix64), the same on every device and thread count.
 pub fn seeded_noise(shape: &[usize], seed: u64, dtype: DType, device: &Device) -> Result<Tensor> {
     let n: usize = shape.iter().product();
-    let mut s = seed;
-    let mut next = || {
-        s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = s;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = harness::summary::SplitMix64(seed);
+    let mut next = || rng.next_f64();
     let mut v = Vec::with_capacity(n + 1);
     while v.len() < n {
         let (u1, u2) = (1.0 - next(), next());

@@ -9,7 +9,9 @@ use anyhow::{bail, Context};
 use candle_core::{DType, Device, Result, Tensor};
 use candle_nn::VarMap;
 
-use crate::diffusion::{guide, seeded_noise, Denoiser, Guided, Schedule, SAMPLING_STEPS};
+use crate::diffusion::{
+    ddim_sample, guide, seeded_noise, Denoiser, Guided, Schedule, SAMPLING_STEPS,
+};
 use crate::embeddings::{Precomputed, TextEncoder};
 use crate::hand::TensorHand;
 use crate::interaction::{pool3d, FirstStage};
@@ -74,7 +76,7 @@ impl Prior {
     /// The shipped small prior.
     pub fn shipped(device: &Device) -> anyhow::Result<Prior> {
         let cfg = GhopConfig::from_json(SHIPPED_CONFIG)?;
-        let (mut varmap, unet, vq) = crate::nn::build_on_varmap(&cfg, device)?;
+        let (varmap, unet, vq) = crate::nn::build_on_varmap(&cfg, device)?;
         let tensors = candle_core::safetensors::load_buffer(SHIPPED_WEIGHTS, device)?;
         {
             let data = varmap.data().lock().expect("varmap lock");
@@ -85,12 +87,11 @@ impl Prior {
                 var.set(&t.to_dtype(DType::F32)?)?;
             }
         }
-        varmap = varmap_checked(varmap)?;
         Prior::new(cfg, varmap, unet, vq, text_encoder_for(384)?, device)
     }
 
     /// Weights from a file: our safetensors (with NAME.config.json beside it) or an
-    /// official `.ckpt` (with `config`, the official preset unless given).
+    /// official `.ckpt` (the official preset).
     pub fn load(path: &Path, device: &Device) -> anyhow::Result<Prior> {
         let is_ckpt = path.extension().is_some_and(|e| e == "ckpt");
         let (cfg, varmap, unet, vq) = if is_ckpt {
@@ -126,9 +127,9 @@ impl Prior {
             .unsqueeze(1)?)
     }
 
-    /// Guided epsilon at respaced index `i` for `x` `[B, C, 16^3]`: conditional and
-    /// unconditional in one batch of 2B, combined with `scale` on the `guided` channels.
-    pub fn guided_eps(
+    /// Guided epsilon at respaced index `i` for `x` `[B, C, 16^3]` (see
+    /// [`Denoiser::guided_eps`]).
+    pub fn guided_eps_at(
         &self,
         x: &Tensor,
         i: usize,
@@ -137,12 +138,8 @@ impl Prior {
         scale: f64,
         guided: &Guided,
     ) -> Result<Tensor> {
-        let b = x.dim(0)?;
-        let t = Tensor::full(self.respaced.timesteps[i] as u32, 2 * b, &self.device)?;
-        let xx = Tensor::cat(&[x, x], 0)?;
-        let cc = Tensor::cat(&[cond, uncond], 0)?;
-        let e = self.unet.forward(&xx, &t, &cc)?.detach();
-        guide(&e.narrow(0, 0, b)?, &e.narrow(0, b, b)?, scale, guided)
+        let t = Tensor::full(self.respaced.timesteps[i] as u32, x.dim(0)?, &self.device)?;
+        self.guided_eps(x, &t, cond, uncond, scale, guided)
     }
 
     /// Interaction grids `[B, C, 16^3]` sampled by DDIM (100 steps, eta 0) with
@@ -159,25 +156,17 @@ impl Prior {
         let c = self.cfg.unet.in_channels;
         let cond = self.context(prompts)?;
         let uncond = self.context(&vec![String::new(); b])?;
-        let mut x = seeded_noise(&[b, c, s, s, s], seed, DType::F32, &self.device)?;
-        for i in (0..self.respaced.len()).rev() {
-            let eps = self.guided_eps(&x, i, &cond, &uncond, scale, guided)?;
-            // Detached: the weights are Vars, and a kept graph would chain all 100 steps.
-            x = self.respaced.ddim_step(&x, i, &eps)?.detach();
-        }
-        Ok(x)
+        let x = seeded_noise(&[b, c, s, s, s], seed, DType::F32, &self.device)?;
+        Ok(ddim_sample(
+            self,
+            &self.respaced,
+            x,
+            &cond,
+            &uncond,
+            scale,
+            guided,
+        )?)
     }
-}
-
-/// Every variable of a VarMap is finite (a corrupt weights file shows here).
-fn varmap_checked(varmap: VarMap) -> anyhow::Result<VarMap> {
-    for (name, v) in varmap.data().lock().expect("varmap lock").iter() {
-        let s = v.as_tensor().abs()?.sum_all()?.to_scalar::<f32>()?;
-        if !s.is_finite() {
-            bail!("weights `{name}` are not finite");
-        }
-    }
-    Ok(varmap)
 }
 
 /// The text encoder of a context width: all-MiniLM-L6-v2 (384: the shipped prompt
@@ -237,6 +226,25 @@ impl TextEncoder for TableThenModel {
 impl Denoiser<Tensor> for Prior {
     fn eps(&self, x: &Tensor, t: &Tensor, cond: &Tensor) -> Result<Tensor> {
         self.unet.forward(x, t, cond)
+    }
+
+    /// Conditional and unconditional in one batch of 2B (the UNet is not differentiated:
+    /// detached).
+    fn guided_eps(
+        &self,
+        x: &Tensor,
+        t: &Tensor,
+        cond: &Tensor,
+        uncond: &Tensor,
+        scale: f64,
+        guided: &Guided,
+    ) -> Result<Tensor> {
+        let b = x.dim(0)?;
+        let xx = Tensor::cat(&[x, x], 0)?;
+        let tt = Tensor::cat(&[t, t], 0)?;
+        let cc = Tensor::cat(&[cond, uncond], 0)?;
+        let e = self.unet.forward(&xx, &tt, &cc)?.detach();
+        guide(&e.narrow(0, 0, b)?, &e.narrow(0, b, b)?, scale, guided)
     }
 }
 

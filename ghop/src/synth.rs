@@ -2,7 +2,7 @@
 //! the prior into an object -> hand transform and an articulation, the ranking score,
 //! and refinement on the real mesh. Registered as the generator `ghop`.
 
-use std::sync::{Arc, OnceLock};
+use std::sync::OnceLock;
 
 use baselines::heuristic::axis_angle;
 use baselines::random::Rng;
@@ -11,9 +11,9 @@ use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use harness::generate::{GenerateOptions, GraspGenerator, Prepared, Target};
 use harness::grasp::{GraspRecord, HandSpec};
 use harness::hand::mano::Side;
-use harness::hand::skinned::NO_ZONE;
 use harness::mesh::Vec3;
 use harness::placement::SignedDistance;
+use harness::pose::Pose;
 use harness::{Error, Result};
 
 use crate::diffusion::{seeded_noise, Guided, GUIDANCE};
@@ -61,7 +61,7 @@ impl Default for SynthOptions {
 
 /// The `ghop` generator over a prior (the shipped one unless `--weights`).
 pub struct Ghop {
-    prior: Arc<OnceLock<std::result::Result<Prior, String>>>,
+    prior: OnceLock<std::result::Result<Prior, String>>,
     weights: Option<std::path::PathBuf>,
     pub options: SynthOptions,
 }
@@ -69,7 +69,7 @@ pub struct Ghop {
 impl Ghop {
     pub fn new(weights: Option<std::path::PathBuf>, options: SynthOptions) -> Ghop {
         Ghop {
-            prior: Arc::new(OnceLock::new()),
+            prior: OnceLock::new(),
             weights,
             options,
         }
@@ -205,14 +205,21 @@ impl Prepared for PreparedObject<'_> {
     }
 }
 
-/// A uniformly random rotation (normalised Gaussian quaternion) from `rng`.
-fn random_rotation(rng: &mut Rng) -> [[f64; 3]; 3] {
-    loop {
-        let q = [rng.normal(), rng.normal(), rng.normal(), rng.normal()];
-        if let Some(r) = harness::pose::Pose::rotation_from_quat_wxyz(q) {
-            return r;
-        }
-    }
+/// The rotation `[3, 3]` of a 6D parameter `[1, 6]`.
+fn rotation_of(r6: &Tensor) -> candle_core::Result<[[f64; 3]; 3]> {
+    let r = rotation_6d(r6)?.squeeze(0)?.to_vec2::<f32>()?;
+    Ok(std::array::from_fn(|i| {
+        std::array::from_fn(|j| f64::from(r[i][j]))
+    }))
+}
+
+/// The values of a tensor, flattened, as f64.
+fn values(t: &Tensor) -> candle_core::Result<Vec<f64>> {
+    Ok(t.flatten_all()?
+        .to_vec1::<f32>()?
+        .into_iter()
+        .map(f64::from)
+        .collect())
 }
 
 fn tensor_f32(v: &[f64], shape: &[usize], dev: &Device) -> candle_core::Result<Tensor> {
@@ -249,7 +256,7 @@ pub fn sds(
 ) -> anyhow::Result<SdsResult> {
     let dev = &prior.device;
     let mut rng = Rng::new(seed);
-    let r0 = random_rotation(&mut rng);
+    let r0 = rng.rotation();
     let d0: Vec<f64> = (0..3).map(|_| rng.range(-0.25, 0.25)).collect();
     let r6 = Var::from_tensor(&tensor_f32(&matrix_to_6d(&r0), &[1, 6], dev)?)?;
     let delta = Var::from_tensor(&tensor_f32(&d0, &[1, 3], dev)?)?;
@@ -287,7 +294,7 @@ pub fn sds(
         let noise = seeded_noise(x.dims(), rng.next_u64(), DType::F32, dev)?;
         let xd = x.detach();
         let x_t = prior.respaced.q_sample(&xd, i, &noise)?;
-        let eps = prior.guided_eps(&x_t, i, cond, uncond, o.guidance, &o.guided)?;
+        let eps = prior.guided_eps_at(&x_t, i, cond, uncond, o.guidance, &o.guided)?;
         let x0 = prior
             .respaced
             .x0_from_eps(&x_t, i, &eps)?
@@ -300,21 +307,14 @@ pub fn sds(
         loss_last = l;
         opt.backward_step(&loss)?;
     }
-    let r = rotation_6d(r6.as_tensor())?.squeeze(0)?.to_vec2::<f32>()?;
-    let rotation = std::array::from_fn(|i| std::array::from_fn(|j| f64::from(r[i][j])));
+    let rotation = rotation_of(r6.as_tensor())?;
     let m = object_to_hand(r6.as_tensor(), delta.as_tensor(), norm.centre, c)?
         .squeeze(0)?
         .to_vec2::<f32>()?;
     Ok(SdsResult {
         rotation,
         translation: [0, 1, 2].map(|k| f64::from(m[k][3])),
-        articulation: theta
-            .as_tensor()
-            .flatten_all()?
-            .to_vec1::<f32>()?
-            .into_iter()
-            .map(f64::from)
-            .collect(),
+        articulation: values(theta.as_tensor())?,
         loss_first,
         loss_last,
     })
@@ -364,11 +364,12 @@ pub fn hand_in_object_frame(
 ) -> anyhow::Result<(HandSpec, (f64, f64))> {
     let dev = &prior.device;
     // Object frame: v_o = R^T (v_h - t) = Rh v_h + th.
-    let rt = transpose(&s.rotation);
-    let th: Vec3 = {
-        let q = mat_vec(&rt, s.translation);
-        [-q[0], -q[1], -q[2]]
+    let rt: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| s.rotation[j][i]));
+    let sds_pose = Pose {
+        rotation: s.rotation,
+        translation: s.translation,
     };
+    let th = harness::mesh::scale(sds_pose.rotate_inverse(s.translation), -1.0);
     let r6 = Var::from_tensor(&tensor_f32(&matrix_to_6d(&rt), &[1, 6], dev)?)?;
     let tv = Var::from_tensor(&tensor_f32(&th, &[1, 3], dev)?)?;
     let theta = Var::from_tensor(&tensor_f32(&s.articulation, &[1, 45], dev)?)?;
@@ -418,7 +419,7 @@ pub fn hand_in_object_frame(
         }
         for zone in 0..6u8 {
             let best = (0..vs.len())
-                .filter(|&k| zones[k] == zone && zones[k] != NO_ZONE)
+                .filter(|&k| zones[k] == zone)
                 .min_by(|&a, &b| d[a].total_cmp(&d[b]));
             if let Some(k) = best.filter(|&k| d[k] > 0.0 && d[k] < 0.05) {
                 weight[k] += 1.0;
@@ -447,22 +448,18 @@ pub fn hand_in_object_frame(
         last = l;
         opt.backward_step(&loss)?;
     }
-    let r = rotation_6d(r6.as_tensor())?.squeeze(0)?.to_vec2::<f32>()?;
-    let r: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| f64::from(r[i][j])));
-    let t = tv.as_tensor().flatten_all()?.to_vec1::<f32>()?;
-    let t: Vec3 = [0, 1, 2].map(|k| f64::from(t[k]));
+    let r = rotation_of(r6.as_tensor())?;
+    let t = values(tv.as_tensor())?;
     // MANO's global rotation turns about the wrist joint J0: v = R (v_h - J0) + J0 + transl
     // must equal R v_h + t, so transl = t + R J0 - J0.
     let j0 = prior.hand.rest_joint(0);
-    let rj = mat_vec(&r, j0);
+    let rj = Pose {
+        rotation: r,
+        translation: [0.0; 3],
+    }
+    .rotate(j0);
     let transl = [0, 1, 2].map(|k| t[k] + rj[k] - j0[k]);
-    let articulation: Vec<f64> = theta
-        .as_tensor()
-        .flatten_all()?
-        .to_vec1::<f32>()?
-        .into_iter()
-        .map(f64::from)
-        .collect();
+    let articulation = values(theta.as_tensor())?;
     let spec = HandSpec {
         model: "open".into(),
         side: Some("right".into()),
@@ -473,14 +470,6 @@ pub fn hand_in_object_frame(
         ..HandSpec::default()
     };
     Ok((spec, (first, last)))
-}
-
-fn transpose(a: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    std::array::from_fn(|i| std::array::from_fn(|j| a[j][i]))
-}
-
-fn mat_vec(m: &[[f64; 3]; 3], p: Vec3) -> Vec3 {
-    [0, 1, 2].map(|a| m[a][0] * p[0] + m[a][1] * p[1] + m[a][2] * p[2])
 }
 
 /// Registers `ghop` with the shipped prior and GHOP.md's settings.

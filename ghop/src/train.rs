@@ -27,29 +27,8 @@ pub const TEXT_DROP: f64 = 0.2;
 /// Gradient clipping norm of G-HOP.
 pub const GRAD_CLIP: f64 = 10.0;
 
-/// SplitMix64: tiny, seedable, the same everywhere (as `diffusion::seeded_noise`).
-#[derive(Clone, Debug)]
-pub struct SplitMix64(pub u64);
-
-impl SplitMix64 {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1) with 53 bits.
-    pub fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Uniform in `0..n` (multiply-shift; the bias is below 2^-32 for small `n`).
-    pub fn below(&mut self, n: u64) -> u64 {
-        ((self.next_u64() as u128 * n as u128) >> 64) as u64
-    }
-}
+/// The generator of every draw here (t, text drop, noise seeds), as elsewhere in graspbench.
+pub use harness::summary::SplitMix64;
 
 /// The seed of step `step` of a run seeded `seed`: independent of how the run was
 /// split into sessions, so resuming repeats the same draws.
@@ -105,7 +84,7 @@ impl Draw {
     pub fn new(seed: u64, batch: usize) -> Draw {
         let mut r = SplitMix64(seed);
         let t = (0..batch)
-            .map(|_| r.below(MAX_TRAIN_T as u64 + 1) as u32)
+            .map(|_| r.below(MAX_TRAIN_T as usize + 1) as u32)
             .collect();
         let drop = (0..batch).map(|_| r.next_f64() < TEXT_DROP).collect();
         Draw {

@@ -180,7 +180,7 @@ fn one_sds_step_lowers_the_loss_and_reaches_every_parameter() {
         .unwrap();
     let uncond = p.context(&[String::new()]).unwrap();
     let eps = p
-        .guided_eps(&x_t, i, &cond, &uncond, 4.0, &Guided::All)
+        .guided_eps_at(&x_t, i, &cond, &uncond, 4.0, &Guided::All)
         .unwrap();
     let x0 = p
         .respaced

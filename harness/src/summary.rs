@@ -224,7 +224,7 @@ pub fn quantile(sorted: &[f64], q: f64) -> f64 {
 pub struct SplitMix64(pub u64);
 
 impl SplitMix64 {
-    fn next(&mut self) -> u64 {
+    pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -234,7 +234,12 @@ impl SplitMix64 {
 
     /// Uniform index in `0..n`.
     pub fn below(&mut self, n: usize) -> usize {
-        ((self.next() as u128 * n as u128) >> 64) as usize
+        ((self.next_u64() as u128 * n as u128) >> 64) as usize
+    }
+
+    /// Uniform in [0, 1) with 53 bits.
+    pub fn next_f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
 }
 
@@ -259,7 +264,7 @@ mod tests {
         let v: Vec<f64> = (0..2000)
             .map(|_| {
                 (0..12)
-                    .map(|_| rng.next() as f64 / u64::MAX as f64)
+                    .map(|_| rng.next_u64() as f64 / u64::MAX as f64)
                     .sum::<f64>()
                     - 6.0
             })
