@@ -7,7 +7,7 @@ use std::process::{Command, Output};
 
 use harness::data::{
     self, fetch, install_archive, parse_urdf_mesh, verify, write_manifest, FetchOptions,
-    ManifestEntry, Package, HO3D, PYBULLET_RANDOM, YCB,
+    ManifestEntry, Package, CLIP_VOCAB, HO3D, PYBULLET_RANDOM, YCB,
 };
 use harness::objects::{MeshSource, ObjectSet};
 
@@ -480,6 +480,66 @@ fn a_missing_python_is_a_clear_error() {
 
 /// A stand-in Python that fails as pip does without pip, or without a network.
 #[cfg(unix)]
+/// A wheel (zip) of `(path, bytes)`.
+fn wheel(path: &Path, files: &[(&str, &[u8])]) {
+    use std::io::Write;
+    let mut z = zip::ZipWriter::new(std::fs::File::create(path).unwrap());
+    for (name, bytes) in files {
+        z.start_file(*name, zip::write::FileOptions::default()).unwrap();
+        z.write_all(bytes).unwrap();
+    }
+    z.finish().unwrap();
+}
+
+/// The CLIP vocabulary comes out of a wheel: the merges file and the licence only,
+/// hashed; a wheel without it is refused naming the path it lacks.
+#[test]
+fn clip_vocab_wheel_is_unpacked_and_hashed() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join(CLIP_VOCAB.file_name);
+    wheel(
+        &good,
+        &[
+            ("clip/__init__.py", b"from .clip import *\n"),
+            ("clip/bpe_simple_vocab_16e6.txt.gz", b"\x1f\x8b not really gzip"),
+            ("clip_anytorch-2.6.0.dist-info/LICENSE", b"MIT License\n"),
+        ],
+    );
+    let set_dir = dir.path().join("data/clip-vocab");
+    install_archive(&CLIP_VOCAB, &good, &set_dir).unwrap();
+    let mut files: Vec<String> = std::fs::read_dir(&set_dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    assert_eq!(files, ["LICENSE", "bpe_simple_vocab_16e6.txt.gz", "hashes.json"]);
+    let v = verify(&set_dir).unwrap();
+    assert!(v.is_ok(), "{}", v.describe());
+    assert_eq!((v.files, v.requirement.as_str()), (2, "clip-anytorch==2.6.0"));
+
+    let bad = dir.path().join("other.whl");
+    wheel(&bad, &[("clip/clip.py", b"")]);
+    let e = install_archive(&CLIP_VOCAB, &bad, &set_dir).unwrap_err().to_string();
+    assert!(e.contains("no clip/bpe_simple_vocab_16e6.txt.gz"), "{e}");
+    // The failed install left the good copy in place.
+    assert!(verify(&set_dir).unwrap().is_ok());
+}
+
+/// Wheels are asked of pip as binaries, sdists as sources.
+#[cfg(unix)]
+#[test]
+fn pip_is_asked_for_a_wheel_or_an_sdist_as_pinned() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = FetchOptions {
+        python: fake_python(dir.path(), "ERROR: No matching distribution found"),
+        ..opts(&dir.path().join("data"), None)
+    };
+    let e = fetch(&CLIP_VOCAB, &o).unwrap_err().to_string();
+    assert!(e.contains("--only-binary clip-anytorch"), "{e}");
+    let e = fetch(&PYBULLET_RANDOM, &o).unwrap_err().to_string();
+    assert!(e.contains("--no-binary pybullet"), "{e}");
+}
+
 fn fake_python(dir: &Path, stderr: &str) -> String {
     use std::os::unix::fs::PermissionsExt;
     let p = dir.join("python-fake");

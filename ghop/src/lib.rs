@@ -2,8 +2,10 @@
 //! in candle: the ops candle lacks (`ops`), the networks (`nn`), the diffusion schedule
 //! and samplers (`diffusion`), the interaction grid (`grid`, `interaction`), the hand in
 //! tensors (`hand`) and its fit to a skeletal field (`fit`), text conditioning (`text`,
-//! `embeddings`, `minilm`), training (`train`). See `shared/GHOP.md`.
+//! `embeddings`, `minilm` for the small configuration, `clip` for the official one),
+//! training (`train`). See `shared/GHOP.md`.
 
+pub mod clip;
 pub mod dataset;
 pub mod diffusion;
 pub mod embeddings;
@@ -20,4 +22,5 @@ pub mod prior;
 pub mod synth;
 pub mod text;
 pub mod train;
+mod transformer;
 pub mod weights;

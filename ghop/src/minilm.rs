@@ -17,6 +17,8 @@ use candle_core::{DType, Device, Module, Tensor};
 use candle_nn::{layer_norm, Embedding, LayerNorm, VarBuilder};
 use serde::Deserialize;
 
+use crate::transformer::{self_attention, Dense};
+
 /// Where `graspbench data fetch minilm` puts the model: `<data root>/minilm`.
 pub fn default_dir() -> PathBuf {
     harness::data::default_root().join(harness::data::MINILM.set)
@@ -243,32 +245,6 @@ pub struct BertConfig {
     pub hidden_act: String,
 }
 
-/// A linear layer with its weight stored transposed ([in, out], contiguous): candle's
-/// `Linear` multiplies by a transposed view, twice as slow on CPU at these sizes.
-struct Dense {
-    wt: Tensor,
-    b: Tensor,
-}
-
-impl Dense {
-    /// `names` are concatenated along the output (one matmul for query, key, value).
-    fn load(vb: &VarBuilder, names: &[&str], (i, o): (usize, usize)) -> candle_core::Result<Dense> {
-        let (mut w, mut b) = (vec![], vec![]);
-        for n in names {
-            w.push(vb.get((o, i), &format!("{n}.weight"))?);
-            b.push(vb.get(o, &format!("{n}.bias"))?);
-        }
-        Ok(Dense {
-            wt: Tensor::cat(&w, 0)?.t()?.contiguous()?,
-            b: Tensor::cat(&b, 0)?,
-        })
-    }
-
-    fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
-        x.matmul(&self.wt)?.broadcast_add(&self.b)
-    }
-}
-
 struct Layer {
     qkv: Dense,
     attn_out: Dense,
@@ -382,7 +358,6 @@ impl MiniLm {
     pub fn hidden_states(&self, ids: &[u32]) -> Result<Tensor> {
         let c = &self.config;
         let n = ids.len();
-        let (heads, dh) = (c.num_attention_heads, c.hidden_size / c.num_attention_heads);
         let ids_t = Tensor::new(ids, &Device::Cpu)?;
         let x = self
             .words
@@ -390,21 +365,8 @@ impl MiniLm {
             .broadcast_add(&self.positions.narrow(0, 0, n)?)?
             .broadcast_add(&self.token_type0)?;
         let mut x = self.emb_norm.forward(&x)?;
-        let scale = 1.0 / (dh as f64).sqrt();
         for l in &self.layers {
-            // [L, H] -> [heads, L, dh]
-            let split = |t: Tensor| t.reshape((n, heads, dh))?.transpose(0, 1)?.contiguous();
-            let qkv = l.qkv.forward(&x)?;
-            let q = split(qkv.narrow(1, 0, c.hidden_size)?)?;
-            let k = split(qkv.narrow(1, c.hidden_size, c.hidden_size)?)?;
-            let v = split(qkv.narrow(1, 2 * c.hidden_size, c.hidden_size)?)?;
-            let att = (q.matmul(&k.t()?)? * scale)?;
-            let att = candle_nn::ops::softmax_last_dim(&att)?;
-            let ctx = att
-                .matmul(&v)?
-                .transpose(0, 1)?
-                .contiguous()?
-                .reshape((n, c.hidden_size))?;
+            let ctx = self_attention(&l.qkv.forward(&x)?, c.num_attention_heads, false)?;
             x = l.attn_norm.forward(&(l.attn_out.forward(&ctx)? + &x)?)?;
             let h = l.inter.forward(&x)?.gelu_erf()?;
             x = l.out_norm.forward(&(l.out.forward(&h)? + &x)?)?;

@@ -58,15 +58,32 @@ pub fn load(path: &Path, device: &Device) -> Result<(GhopConfig, VarMap, UNet3d,
 pub struct CkptReport {
     /// Parameters set from the checkpoint.
     pub loaded: usize,
-    /// Checkpoint tensors the networks have no place for (CLIP's text tower, buffers of
-    /// the diffusion wrapper, optimiser state).
+    /// The text tower's tensors (`glide_model.text_cond_model.*`, CLIP), by their
+    /// checkpoint names, for `ghop::clip::ClipText::from_tensors`.
+    pub text_tower: std::collections::HashMap<String, candle_core::Tensor>,
+    /// Checkpoint tensors nothing has a place for (buffers of the diffusion wrapper).
     pub ignored: Vec<String>,
+}
+
+/// Where the official checkpoint keeps its text encoder.
+pub const TEXT_TOWER_PREFIX: &str = "glide_model.text_cond_model.";
+
+/// The `config.yaml` of an official checkpoint: where `load_from_checkpoint` looks
+/// (`.../checkpoints/last.ckpt` -> `.../config.yaml`), else beside the file.
+pub fn official_config_path(ckpt: &Path) -> Option<PathBuf> {
+    let above = ckpt
+        .ancestors()
+        .find(|a| a.file_name().is_some_and(|n| n == "checkpoints"))
+        .and_then(Path::parent)
+        .map(|d| d.join("config.yaml"));
+    let beside = ckpt.with_file_name("config.yaml");
+    above.into_iter().chain([beside]).find(|p| p.is_file())
 }
 
 /// Networks of `cfg` with the parameters of an official PyTorch Lightning checkpoint
 /// (`.ckpt`: a torch zip pickle whose `state_dict` holds `glide_model.*` and
 /// `ae.model.*`, the names our networks use). Every parameter must be there with its
-/// shape; other entries are reported as ignored.
+/// shape; the text tower's entries are handed back, others reported as ignored.
 pub fn load_ckpt(
     path: &Path,
     cfg: &GhopConfig,
@@ -116,7 +133,11 @@ pub fn load_ckpt(
                 .join(", ")
         );
     }
-    report.ignored = by_name.into_keys().collect();
+    let (text, rest): (Vec<_>, Vec<_>) = by_name
+        .into_iter()
+        .partition(|(k, _)| k.starts_with(TEXT_TOWER_PREFIX));
+    report.text_tower = text.into_iter().collect();
+    report.ignored = rest.into_iter().map(|(k, _)| k).collect();
     report.ignored.sort();
     Ok((varmap, unet, vq, report))
 }

@@ -4,6 +4,9 @@ use candle_core::{DType, Device, Tensor};
 use ghop::nn::build_on_varmap;
 use ghop::nn::config::GhopConfig;
 
+mod common;
+use common::write_ckpt;
+
 #[test]
 fn saved_weights_load_into_the_same_networks() {
     let dev = Device::Cpu;
@@ -41,94 +44,9 @@ fn saved_weights_load_into_the_same_networks() {
     assert!(format!("{err:#}").contains("config.json"), "{err:#}");
 }
 
-/// A PyTorch Lightning checkpoint as `torch.save` lays it out: a zip with
-/// `archive/data.pkl` (protocol 2: a dict whose `state_dict` is an OrderedDict of
-/// `torch._utils._rebuild_tensor_v2(persistent storage, 0, size, stride, False,
-/// OrderedDict())`) and one raw little-endian storage file per tensor under
-/// `archive/data/`.
-fn write_ckpt(path: &std::path::Path, tensors: &[(String, Vec<usize>, Vec<f32>)]) {
-    use std::io::Write;
-    let mut p: Vec<u8> = vec![0x80, 2]; // PROTO 2
-    let unicode = |p: &mut Vec<u8>, s: &str| {
-        p.push(b'X');
-        p.extend((s.len() as u32).to_le_bytes());
-        p.extend(s.as_bytes());
-    };
-    let int = |p: &mut Vec<u8>, v: usize| {
-        p.push(b'J');
-        p.extend((v as i32).to_le_bytes());
-    };
-    let global = |p: &mut Vec<u8>, m: &str, n: &str| {
-        p.push(b'c');
-        p.extend(format!("{m}\n{n}\n").as_bytes());
-    };
-    let ordered_dict = |p: &mut Vec<u8>| {
-        global(p, "collections", "OrderedDict");
-        p.push(b')'); // EMPTY_TUPLE
-        p.push(b'R'); // REDUCE
-    };
-    p.push(b'}'); // EMPTY_DICT
-    p.push(b'('); // MARK
-    unicode(&mut p, "epoch");
-    int(&mut p, 3);
-    unicode(&mut p, "state_dict");
-    ordered_dict(&mut p);
-    p.push(b'(');
-    for (k, (name, shape, values)) in tensors.iter().enumerate() {
-        unicode(&mut p, name);
-        global(&mut p, "torch._utils", "_rebuild_tensor_v2");
-        p.push(b'(');
-        // persistent id: ('storage', torch.FloatStorage, key, 'cpu', numel)
-        p.push(b'(');
-        unicode(&mut p, "storage");
-        global(&mut p, "torch", "FloatStorage");
-        unicode(&mut p, &k.to_string());
-        unicode(&mut p, "cpu");
-        int(&mut p, values.len());
-        p.push(b't'); // TUPLE
-        p.push(b'Q'); // BINPERSID
-        int(&mut p, 0);
-        p.push(b'(');
-        for &d in shape {
-            int(&mut p, d);
-        }
-        p.push(b't');
-        p.push(b'(');
-        let mut stride = vec![1usize; shape.len()];
-        for i in (0..shape.len().saturating_sub(1)).rev() {
-            stride[i] = stride[i + 1] * shape[i + 1];
-        }
-        for &s in &stride {
-            int(&mut p, s);
-        }
-        p.push(b't');
-        p.push(0x89); // NEWFALSE
-        ordered_dict(&mut p);
-        p.push(b't');
-        p.push(b'R');
-    }
-    p.push(b'u'); // SETITEMS (state_dict)
-    p.push(b'u'); // SETITEMS (top dict)
-    p.push(b'.'); // STOP
-    let mut z = zip::ZipWriter::new(std::fs::File::create(path).unwrap());
-    let opts =
-        zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
-    z.start_file("archive/data.pkl", opts).unwrap();
-    z.write_all(&p).unwrap();
-    for (k, (_, _, values)) in tensors.iter().enumerate() {
-        z.start_file(format!("archive/data/{k}"), opts).unwrap();
-        for v in values {
-            z.write_all(&v.to_le_bytes()).unwrap();
-        }
-    }
-    z.start_file("archive/version", opts).unwrap();
-    z.write_all(b"3\n").unwrap();
-    z.finish().unwrap();
-}
-
 /// The same random weights written as an official-layout checkpoint and as our
-/// safetensors give the same network outputs; extra entries (CLIP's) are ignored and
-/// reported; a checkpoint missing a parameter is refused naming it.
+/// safetensors give the same network outputs; the text tower's entries are handed back
+/// and others reported as ignored; a checkpoint missing a parameter is refused naming it.
 #[test]
 fn official_checkpoint_layout_loads_like_safetensors() {
     let dev = Device::Cpu;
@@ -155,6 +73,7 @@ fn official_checkpoint_layout_loads_like_safetensors() {
         vec![2, 2],
         vec![1.0; 4],
     ));
+    tensors.push(("glide_model.betas".into(), vec![3], vec![0.5; 3]));
     let dir = tempfile::tempdir().unwrap();
     let (ckpt, st) = (
         dir.path().join("last.ckpt"),
@@ -164,11 +83,10 @@ fn official_checkpoint_layout_loads_like_safetensors() {
     ghop::weights::save(&varmap, &cfg, &st).unwrap();
 
     let (_, unet_a, _, report) = ghop::weights::load_ckpt(&ckpt, &cfg, &dev).unwrap();
-    assert_eq!(report.loaded, tensors.len() - 1);
-    assert_eq!(
-        report.ignored,
-        vec!["glide_model.text_cond_model.transformer.weight".to_string()]
-    );
+    assert_eq!(report.loaded, tensors.len() - 2);
+    assert_eq!(report.ignored, vec!["glide_model.betas".to_string()]);
+    let text: Vec<&String> = report.text_tower.keys().collect();
+    assert_eq!(text, vec!["glide_model.text_cond_model.transformer.weight"]);
     let (_, _, unet_b, _) = ghop::weights::load(&st, &dev).unwrap();
     let x = Tensor::randn(0f32, 1.0, (1, cfg.unet.in_channels, 16, 16, 16), &dev).unwrap();
     let t = Tensor::new(&[500u32], &dev).unwrap();

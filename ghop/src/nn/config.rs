@@ -268,3 +268,136 @@ impl GhopConfig {
         serde_json::from_str(text)
     }
 }
+
+/// Reading the official training run's `config.yaml` (the OmegaConf dump, resolved,
+/// that `load_from_checkpoint` builds the model from).
+impl GhopConfig {
+    /// The networks a `config.yaml` of G-HOP's `train_3dprior` describes: the UNet from
+    /// `model.unet.params` (its channels set, as `LatentObjIdtyHand` does at run time, to
+    /// the first stage's `embed_dim` + `hand_field.ndim`; the dump keeps the
+    /// placeholder), the VQ-VAE from `first_stage.params`, the grid side from `side_x`
+    /// and the downsampling, `legacy_unet` (true when absent, as the code reads it). What graspbench does not implement (another
+    /// text encoder, `norm_latent: True`, a 2D UNet, no spatial transformer) is refused,
+    /// naming the key.
+    pub fn from_official_yaml(text: &str) -> anyhow::Result<GhopConfig> {
+        use anyhow::{bail, Context};
+        use yaml_rust2::Yaml;
+        let docs = yaml_rust2::YamlLoader::load_from_str(text).context("not YAML")?;
+        let root = docs.first().context("an empty YAML file")?;
+        let at = |path: &str| -> anyhow::Result<&Yaml> {
+            let mut y = root;
+            for k in path.split('.') {
+                y = &y[k];
+            }
+            if y.is_badvalue() {
+                bail!("no `{path}`");
+            }
+            Ok(y)
+        };
+        let uint = |path: &str| -> anyhow::Result<usize> {
+            at(path)?
+                .as_i64()
+                .and_then(|v| usize::try_from(v).ok())
+                .with_context(|| format!("`{path}` is not a non-negative integer"))
+        };
+        let float = |path: &str| -> anyhow::Result<f64> {
+            let y = at(path)?;
+            y.as_f64()
+                .or_else(|| y.as_i64().map(|v| v as f64))
+                .with_context(|| format!("`{path}` is not a number"))
+        };
+        let boolean = |path: &str| -> anyhow::Result<bool> {
+            at(path)?
+                .as_bool()
+                .with_context(|| format!("`{path}` is not true/false"))
+        };
+        let uints = |path: &str| -> anyhow::Result<Vec<usize>> {
+            at(path)?
+                .as_vec()
+                .with_context(|| format!("`{path}` is not a list"))?
+                .iter()
+                .map(|v| v.as_i64().and_then(|v| usize::try_from(v).ok()))
+                .collect::<Option<Vec<_>>>()
+                .with_context(|| format!("`{path}` is not a list of integers"))
+        };
+        let string = |path: &str| -> anyhow::Result<String> {
+            Ok(at(path)?
+                .as_str()
+                .with_context(|| format!("`{path}` is not a string"))?
+                .to_string())
+        };
+
+        let text_model = string("text.model")?;
+        if text_model != "CLIPPooledEmbedder" {
+            bail!("`text.model` is {text_model}: graspbench runs CLIPPooledEmbedder (CLIP ViT-L/14, pooled)");
+        }
+        if root["norm_latent"].as_bool() == Some(true) {
+            bail!("`norm_latent: True`: graspbench runs the released model's raw latents (norm_latent False)");
+        }
+        let target = string("first_stage.target")?;
+        if !target.ends_with("VQModel") {
+            bail!("`first_stage.target` is {target}: graspbench's first stage is the VQ-VAE (VQModel)");
+        }
+        let u = "model.unet.params";
+        if uint(&format!("{u}.dims"))? != 3 {
+            bail!("`{u}.dims` is not 3: graspbench runs the 3D UNet");
+        }
+        if !boolean(&format!("{u}.use_spatial_transformer"))? {
+            bail!("`{u}.use_spatial_transformer` is false: graspbench's UNet is text-conditioned");
+        }
+        let dd = "first_stage.params.ddconfig";
+        let official_vq = VqVaeConfig::official();
+        let vq = VqVaeConfig {
+            in_channels: uint(&format!("{dd}.in_channels"))?,
+            out_ch: uint(&format!("{dd}.out_ch"))?,
+            resolution: uint(&format!("{dd}.resolution"))?,
+            ch: uint(&format!("{dd}.ch"))?,
+            ch_mult: uints(&format!("{dd}.ch_mult"))?,
+            num_res_blocks: uint(&format!("{dd}.num_res_blocks"))?,
+            attn_resolutions: uints(&format!("{dd}.attn_resolutions"))?,
+            dropout: float(&format!("{dd}.dropout"))?,
+            z_channels: uint(&format!("{dd}.z_channels"))?,
+            double_z: boolean(&format!("{dd}.double_z"))?,
+            embed_dim: uint("first_stage.params.embed_dim")?,
+            n_embed: uint("first_stage.params.n_embed")?,
+            ..official_vq
+        };
+        let channels = vq.embed_dim + uint("hand_field.ndim")?;
+        let side = uint("side_x")?;
+        let down = vq.downsample_factor();
+        if side % down != 0 {
+            bail!("`side_x` {side} is not divisible by the first stage's x{down}");
+        }
+        let model_channels = uint(&format!("{u}.model_channels"))?;
+        let official = UNetConfig::official();
+        let unet = UNetConfig {
+            in_channels: channels,
+            out_channels: channels,
+            grid_size: side / down,
+            model_channels,
+            channel_mult: uints(&format!("{u}.channel_mult"))?,
+            num_res_blocks: uint(&format!("{u}.num_res_blocks"))?,
+            attention_resolutions: uints(&format!("{u}.attention_resolutions"))?,
+            num_head_channels: uint(&format!("{u}.num_head_channels"))?,
+            dropout: float(&format!("{u}.dropout"))?,
+            context_dim: uint(&format!("{u}.context_dim"))?,
+            transformer_depth: uint(&format!("{u}.transformer_depth"))?,
+            use_scale_shift_norm: boolean(&format!("{u}.use_scale_shift_norm"))?,
+            // `Text2GFUNet`: `cfg.get("legacy_unet", True)`.
+            resample: if root["legacy_unet"].as_bool().unwrap_or(true) {
+                Resample::Anisotropic
+            } else {
+                Resample::Isotropic
+            },
+            // The code ties the time embedding to the base width (model_channels -> x4).
+            time_sinusoid_dim: model_channels,
+            time_embed_dim: 4 * model_channels,
+            ..official
+        };
+        Ok(GhopConfig {
+            unet,
+            vqvae: Some(vq),
+            field_norm: default_field_norm(),
+        })
+    }
+}
