@@ -485,7 +485,8 @@ fn wheel(path: &Path, files: &[(&str, &[u8])]) {
     use std::io::Write;
     let mut z = zip::ZipWriter::new(std::fs::File::create(path).unwrap());
     for (name, bytes) in files {
-        z.start_file(*name, zip::write::FileOptions::default()).unwrap();
+        z.start_file(*name, zip::write::FileOptions::default())
+            .unwrap();
         z.write_all(bytes).unwrap();
     }
     z.finish().unwrap();
@@ -501,7 +502,10 @@ fn clip_vocab_wheel_is_unpacked_and_hashed() {
         &good,
         &[
             ("clip/__init__.py", b"from .clip import *\n"),
-            ("clip/bpe_simple_vocab_16e6.txt.gz", b"\x1f\x8b not really gzip"),
+            (
+                "clip/bpe_simple_vocab_16e6.txt.gz",
+                b"\x1f\x8b not really gzip",
+            ),
             ("clip_anytorch-2.6.0.dist-info/LICENSE", b"MIT License\n"),
         ],
     );
@@ -512,14 +516,22 @@ fn clip_vocab_wheel_is_unpacked_and_hashed() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     files.sort();
-    assert_eq!(files, ["LICENSE", "bpe_simple_vocab_16e6.txt.gz", "hashes.json"]);
+    assert_eq!(
+        files,
+        ["LICENSE", "bpe_simple_vocab_16e6.txt.gz", "hashes.json"]
+    );
     let v = verify(&set_dir).unwrap();
     assert!(v.is_ok(), "{}", v.describe());
-    assert_eq!((v.files, v.requirement.as_str()), (2, "clip-anytorch==2.6.0"));
+    assert_eq!(
+        (v.files, v.requirement.as_str()),
+        (2, "clip-anytorch==2.6.0")
+    );
 
     let bad = dir.path().join("other.whl");
     wheel(&bad, &[("clip/clip.py", b"")]);
-    let e = install_archive(&CLIP_VOCAB, &bad, &set_dir).unwrap_err().to_string();
+    let e = install_archive(&CLIP_VOCAB, &bad, &set_dir)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("no clip/bpe_simple_vocab_16e6.txt.gz"), "{e}");
     // The failed install left the good copy in place.
     assert!(verify(&set_dir).unwrap().is_ok());

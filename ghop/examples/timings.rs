@@ -1,5 +1,6 @@
 //! Forward (and training step) times of the G-HOP UNet presets on this machine:
-//! `cargo run --release -p ghop --example timings -- [small|official|PATH.json] [batch]`.
+//! `cargo run --release -p ghop --example timings -- [small|official|PATH.json] [batch]`;
+//! `-- sds` times the parts of one SDS iteration with the shipped prior on a sphere.
 
 use std::time::Instant;
 
@@ -10,6 +11,9 @@ use ghop::nn::{GhopConfig, UNet3d};
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let name = args.get(1).map(String::as_str).unwrap_or("small");
+    if name == "sds" {
+        return sds_parts();
+    }
     let batch: usize = args.get(2).map(|b| b.parse()).transpose()?.unwrap_or(1);
     let cfg = match name {
         "small" => GhopConfig::small(),
@@ -45,6 +49,65 @@ fn main() -> anyhow::Result<()> {
         fwd * 1e3,
         step * 1e3,
         candle_core::utils::get_num_threads()
+    );
+    Ok(())
+}
+
+/// One SDS iteration of the shipped prior, part by part: the grid build (64^3 resample,
+/// pooling, hand field) forward, the guided UNet pass (conditional + unconditional),
+/// and the backward through the grid build.
+fn sds_parts() -> anyhow::Result<()> {
+    use candle_core::Var;
+    let dev = Device::Cpu;
+    let prior = ghop::prior::Prior::shipped(&dev)?;
+    let mesh = harness::primitives::icosphere(0.04, 3);
+    let (sdf_u, norm) = ghop::grid::object_sdf_tensor(&mesh, ghop::grid::SDF_RES, &dev)?;
+    let rot = Var::from_tensor(&Tensor::new(&[[1f32, 0., 0., 0., 1., 0.]], &dev)?)?;
+    let theta = Var::from_tensor(&prior.hand.mean_pose().unsqueeze(0)?)?;
+    let cond = prior.context(&["an image of a hand grasping a ball".to_string()])?;
+    let uncond = prior.context(&[String::new()])?;
+    let first = prior.first_stage();
+    let n = 5;
+    let (mut build, mut unet, mut back) = (0.0, 0.0, 0.0);
+    for _ in 0..=n {
+        let t0 = Instant::now();
+        let r = ghop::hand::rotation_6d(rot.as_tensor())?;
+        let t = Tensor::new(&[[[0.0f32], [0.0], [0.0]]], &dev)?;
+        let top = Tensor::cat(&[&r, &t], 2)?;
+        let m = Tensor::cat(&[&top, &Tensor::new(&[[[0f32, 0., 0., 1.]]], &dev)?], 1)?;
+        let x = ghop::interaction::build(
+            &prior.cfg,
+            &first,
+            &prior.hand,
+            &sdf_u,
+            &norm,
+            &m,
+            theta.as_tensor(),
+        )?;
+        let t1 = Instant::now();
+        let eps = prior.guided_eps_at(
+            &x.detach(),
+            50,
+            &cond,
+            &uncond,
+            4.0,
+            &ghop::diffusion::Guided::All,
+        )?;
+        let t2 = Instant::now();
+        let loss = (&x - eps)?.sqr()?.mean_all()?;
+        let _grads = loss.backward()?;
+        let t3 = Instant::now();
+        build += (t1 - t0).as_secs_f64();
+        unet += (t2 - t1).as_secs_f64();
+        back += (t3 - t2).as_secs_f64();
+    }
+    let k = 1e3 / (n + 1) as f64;
+    println!(
+        "one SDS iteration (shipped prior, {} threads): grid build {:.1} ms, guided UNet {:.1} ms, backward {:.1} ms",
+        candle_core::utils::get_num_threads(),
+        build * k,
+        unet * k,
+        back * k
     );
     Ok(())
 }
