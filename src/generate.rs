@@ -39,6 +39,9 @@ pub fn registry_with(g: &GhopFlags) -> Registry {
     if g.official_guidance {
         o.guided = ghop::diffusion::Guided::First(11);
     }
+    if let Some(d) = &g.ghop_device {
+        o.device = d.clone();
+    }
     r.register(Box::new(ghop::synth::Ghop::new(g.weights.clone(), o)));
     r
 }
@@ -64,6 +67,9 @@ pub struct GhopFlags {
     /// ghop: classifier-free guidance on channels 0-10 only, as the official code.
     #[arg(long)]
     pub official_guidance: bool,
+    /// ghop: where the prior runs: cpu, or cuda[:N] in a build with `--features cuda`.
+    #[arg(long)]
+    pub ghop_device: Option<String>,
 }
 
 #[derive(Args)]

@@ -96,6 +96,9 @@ struct SampleArgs {
     seed: u64,
     #[arg(long, default_value_t = ghop::diffusion::GUIDANCE)]
     guidance: f64,
+    /// cpu, or cuda[:N] in a build with `--features cuda`.
+    #[arg(long, default_value = "cpu")]
+    device: String,
     #[arg(long)]
     out: PathBuf,
 }
@@ -319,9 +322,10 @@ fn train(a: TrainArgs) -> Result<i32> {
 }
 
 fn sample(a: SampleArgs) -> Result<i32> {
+    let dev = ghop::device(&a.device)?;
     let prior = match &a.weights {
-        Some(w) => Prior::load(w, &Device::Cpu)?,
-        None => Prior::shipped(&Device::Cpu)?,
+        Some(w) => Prior::load(w, &dev)?,
+        None => Prior::shipped(&dev)?,
     };
     let prompt = ghop::text::prompt(&a.category, false).map_err(anyhow::Error::msg)?;
     std::fs::create_dir_all(&a.out)

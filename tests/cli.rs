@@ -247,6 +247,34 @@ fn bad_commands_say_what_to_do() {
         "{}",
         text(&o)
     );
+    // A CUDA device in a build without the `cuda` feature (the tests' build).
+    let out = dir.path().join("s");
+    let o = graspbench(&[
+        "ghop",
+        "sample",
+        "--category",
+        "mug",
+        "-n",
+        "1",
+        "--device",
+        "cuda",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_ne!(o.status.code(), Some(0));
+    assert!(text(&o).contains("built without CUDA"), "{}", text(&o));
+    assert!(text(&o).contains("--features cuda"), "{}", text(&o));
+    let o = graspbench(&[
+        "ghop",
+        "sample",
+        "--category",
+        "mug",
+        "--device",
+        "tpu",
+        "--out",
+        "x",
+    ]);
+    assert!(text(&o).contains("use cpu, cuda or cuda:N"), "{}", text(&o));
 }
 
 #[test]

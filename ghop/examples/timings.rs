@@ -1,6 +1,7 @@
 //! Forward (and training step) times of the G-HOP UNet presets on this machine:
 //! `cargo run --release -p ghop --example timings -- [small|official|PATH.json] [batch]`;
-//! `-- sds` times the parts of one SDS iteration with the shipped prior on a sphere.
+//! `-- sds` times the parts of one SDS iteration with the shipped prior on a sphere;
+//! `-- conv` the inference paths of a 3^3 convolution.
 
 use std::time::Instant;
 
@@ -13,6 +14,9 @@ fn main() -> anyhow::Result<()> {
     let name = args.get(1).map(String::as_str).unwrap_or("small");
     if name == "sds" {
         return sds_parts();
+    }
+    if name == "conv" {
+        return conv_paths();
     }
     let batch: usize = args.get(2).map(|b| b.parse()).transpose()?.unwrap_or(1);
     let cfg = match name {
@@ -109,5 +113,39 @@ fn sds_parts() -> anyhow::Result<()> {
         unet * k,
         back * k
     );
+    Ok(())
+}
+
+/// Inference forward of a 3^3 convolution by each path, at the small UNet's sizes.
+fn conv_paths() -> anyhow::Result<()> {
+    use ghop::ops::conv3d::{conv3d_direct, conv3d_im2col, conv3d_slices};
+    use ghop::ops::Conv3dConfig;
+    let dev = Device::Cpu;
+    for (c, s) in [(16usize, 16usize), (32, 16), (32, 8), (64, 64)] {
+        let x = Tensor::randn(0f32, 1.0, (2, c, s, s, s), &dev)?;
+        let w = Tensor::randn(0f32, 0.1, (c, c, 3, 3, 3), &dev)?;
+        let cfg = Conv3dConfig::uniform(1, 1);
+        let reps = if s >= 64 { 1 } else { 10 };
+        let mut line = format!("C {c}, {s}^3, batch 2:");
+        type Conv =
+            fn(&Tensor, &Tensor, Option<&Tensor>, Conv3dConfig) -> candle_core::Result<Tensor>;
+        let paths: [(&str, Conv); 3] = [
+            ("direct", conv3d_direct),
+            ("im2col", conv3d_im2col),
+            ("slices", conv3d_slices),
+        ];
+        for (name, f) in paths {
+            f(&x, &w, None, cfg)?;
+            let t0 = Instant::now();
+            for _ in 0..reps {
+                f(&x, &w, None, cfg)?;
+            }
+            line += &format!(
+                " {name} {:.1} ms",
+                t0.elapsed().as_secs_f64() * 1e3 / reps as f64
+            );
+        }
+        println!("{line}");
+    }
     Ok(())
 }

@@ -24,3 +24,23 @@ pub mod text;
 pub mod train;
 mod transformer;
 pub mod weights;
+
+/// The device a `--device` name picks: `cpu`, or `cuda` / `cuda:N` in a build with the
+/// `cuda` feature (candle's CUDA backend; needs the CUDA toolkit to build).
+pub fn device(name: &str) -> anyhow::Result<candle_core::Device> {
+    let ordinal = match name {
+        "cpu" => return Ok(candle_core::Device::Cpu),
+        "cuda" => 0,
+        n => match n.strip_prefix("cuda:").and_then(|i| i.parse().ok()) {
+            Some(i) => i,
+            None => anyhow::bail!("device `{name}`: use cpu, cuda or cuda:N"),
+        },
+    };
+    if !candle_core::utils::cuda_is_available() {
+        anyhow::bail!(
+            "device `{name}`: this graspbench was built without CUDA; build it with \
+             `cargo build --release --features cuda` (needs the CUDA toolkit), or use cpu"
+        );
+    }
+    Ok(candle_core::Device::new_cuda(ordinal)?)
+}

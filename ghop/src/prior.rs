@@ -77,7 +77,7 @@ impl Prior {
     /// The shipped small prior.
     pub fn shipped(device: &Device) -> anyhow::Result<Prior> {
         let cfg = GhopConfig::from_json(SHIPPED_CONFIG)?;
-        let (varmap, unet, vq) = crate::nn::build_on_varmap(&cfg, device)?;
+        let (varmap, _, _) = crate::nn::build_on_varmap(&cfg, device)?;
         let tensors = candle_core::safetensors::load_buffer(SHIPPED_WEIGHTS, device)?;
         {
             let data = varmap.data().lock().expect("varmap lock");
@@ -88,6 +88,7 @@ impl Prior {
                 var.set(&t.to_dtype(DType::F32)?)?;
             }
         }
+        let (unet, vq) = frozen(&cfg, &varmap, device)?;
         Prior::new(cfg, varmap, unet, vq, text_encoder_for(384)?, device)
     }
 
@@ -99,7 +100,8 @@ impl Prior {
         if path.extension().is_some_and(|e| e == "ckpt") {
             return Self::load_official(path, device);
         }
-        let (cfg, varmap, unet, vq) = crate::weights::load(path, device)?;
+        let (cfg, varmap, _, _) = crate::weights::load(path, device)?;
+        let (unet, vq) = frozen(&cfg, &varmap, device)?;
         let text = text_encoder_for(cfg.unet.context_dim).with_context(|| {
             format!(
                 "{}: no text encoder for its {}-d context",
@@ -127,7 +129,8 @@ impl Prior {
                 GhopConfig::official()
             }
         };
-        let (varmap, unet, vq, report) = crate::weights::load_ckpt(path, &cfg, device)?;
+        let (varmap, _, _, report) = crate::weights::load_ckpt(path, &cfg, device)?;
+        let (unet, vq) = frozen(&cfg, &varmap, device)?;
         let prefix = format!("{}model.text_model.", crate::weights::TEXT_TOWER_PREFIX);
         let clip_cfg =
             ClipConfig::from_tensors(&report.text_tower, &prefix, 64).with_context(|| {
@@ -206,6 +209,24 @@ impl Prior {
             guided,
         )?)
     }
+}
+
+/// Networks for inference: the same parameters (shared storage) as plain tensors, so
+/// that no pass records a graph over the weights (sampling, SDS and ranking never train
+/// them) and the convolutions take their direct path. `trainable` is dropped; training
+/// builds its networks over a varmap instead (`graspbench ghop train`).
+fn frozen(cfg: &GhopConfig, varmap: &VarMap, device: &Device) -> Result<(UNet3d, Option<VqVae>)> {
+    let tensors = varmap
+        .data()
+        .lock()
+        .expect("varmap lock")
+        .iter()
+        .map(|(k, v)| (k.clone(), v.as_tensor().detach()))
+        .collect();
+    crate::nn::build_on(
+        cfg,
+        candle_nn::VarBuilder::from_tensors(tensors, DType::F32, device),
+    )
 }
 
 /// The text encoder of a context width: all-MiniLM-L6-v2 (384: the shipped prompt

@@ -41,6 +41,9 @@ pub struct SynthOptions {
     /// Ranking: respaced indices (all 100) and noise draws per index (5).
     pub rank_steps: Vec<usize>,
     pub rank_draws: usize,
+    /// Where the prior runs, as [`crate::device`] names it (the refinement on the mesh
+    /// is always on the CPU).
+    pub device: String,
 }
 
 impl Default for SynthOptions {
@@ -55,6 +58,7 @@ impl Default for SynthOptions {
             refine_steps: 101,
             rank_steps: (0..100).collect(),
             rank_draws: 5,
+            device: "cpu".into(),
         }
     }
 }
@@ -78,10 +82,10 @@ impl Ghop {
     fn prior(&self) -> Result<&Prior> {
         self.prior
             .get_or_init(|| {
-                let r = match &self.weights {
-                    Some(w) => Prior::load(w, &Device::Cpu),
-                    None => Prior::shipped(&Device::Cpu),
-                };
+                let r = crate::device(&self.options.device).and_then(|dev| match &self.weights {
+                    Some(w) => Prior::load(w, &dev),
+                    None => Prior::shipped(&dev),
+                });
                 r.map_err(|e| format!("{e:#}"))
             })
             .as_ref()

@@ -3,7 +3,7 @@
 
 use candle_core::{DType, Device, Module, Tensor, Var};
 use candle_nn::{VarBuilder, VarMap};
-use ghop::ops::conv3d::{conv3d_im2col, conv3d_slices};
+use ghop::ops::conv3d::{conv3d_direct, conv3d_im2col, conv3d_slices};
 use ghop::ops::{conv3d, conv3d_layer, grid_sample_3d, Conv3dConfig};
 
 /// Small deterministic generator (splitmix64) so the tests need no extra crates.
@@ -134,6 +134,9 @@ fn check_conv_case(rng: &mut Rng, cs: &ConvCase, with_bias: bool, dtype: DType, 
     let mut fns: Vec<(&str, ConvFn)> = vec![("conv3d", conv3d), ("im2col", conv3d_im2col)];
     if cs.cfg.stride[1] == cs.cfg.stride[2] {
         fns.push(("slices", conv3d_slices));
+    }
+    if dtype == DType::F32 {
+        fns.push(("direct", conv3d_direct));
     }
     for (name, f) in fns {
         let y = f(&x, &w, b, cs.cfg).unwrap();

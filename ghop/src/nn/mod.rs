@@ -66,13 +66,19 @@ pub fn build_on_varmap(
     device: &Device,
 ) -> Result<(VarMap, UNet3d, Option<VqVae>)> {
     let varmap = VarMap::new();
-    let vb = VarBuilder::from_varmap(&varmap, DType::F32, device);
+    let (unet, vq) = build_on(cfg, VarBuilder::from_varmap(&varmap, DType::F32, device))?;
+    Ok((varmap, unet, vq))
+}
+
+/// The networks of `cfg` over the parameters `vb` gives (a varmap's, to train; plain
+/// tensors, for inference without autograd on the weights).
+pub fn build_on(cfg: &GhopConfig, vb: VarBuilder) -> Result<(UNet3d, Option<VqVae>)> {
     let unet = UNet3d::new(&cfg.unet, vb.pp(UNET_PREFIX))?;
     let vq = match &cfg.vqvae {
         Some(v) => Some(VqVae::new(v, vb.pp("ae").pp("model"))?),
         None => None,
     };
-    Ok((varmap, unet, vq))
+    Ok((unet, vq))
 }
 
 /// Parameter counts for `graspbench ghop info`: per top-level module of both networks

@@ -8,11 +8,14 @@
 //!   im2col + gemm on CPU and cuDNN/im2col on CUDA, and has a backward pass.
 //! - [`conv3d_im2col`]: an explicit im2col (`narrow`/`index_select` + `stack`) followed by
 //!   one matmul, chunked over output depth so that the column buffer stays bounded.
+//! - [`conv3d_direct`]: the same column buffer written in one pass over the input by
+//!   plain loops (CPU, f32, no autograd): for inference, where candle's strided copies
+//!   behind `stack` cost as much as the matmul.
 //!
 //! [`conv3d`] picks between them (see its docs); the slice version needs equal H and W
 //! strides (candle's conv2d has one stride for both).
 
-use candle_core::{Module, Result, Tensor};
+use candle_core::{DType, Module, Result, Tensor};
 use candle_nn::{Init, VarBuilder};
 
 /// Stride and zero padding per axis, in (depth, height, width) order.
@@ -123,16 +126,23 @@ fn add_bias(y: Tensor, b: Option<&Tensor>) -> Result<Tensor> {
 /// zero padding; returns `[B, O, D', H', W']` with `D' = (D + 2 pd - kd) / sd + 1` etc.
 /// (PyTorch's `Conv3d`: cross-correlation, dilation 1, groups 1).
 ///
-/// Implementation choice (measured on 2 CPU threads, 64 channels, 3^3 kernel): the
-/// explicit im2col is faster for small grids (16^3: forward ≈ equal, backward 0.13 s vs
-/// 0.23 s) and for inference on large grids (64^3 forward 5.0 s vs 7.4 s, buffer chunked),
-/// but keeps all 27 shifted copies alive for backward (64^3 with grad: 4.9 GB peak vs
+/// Without autograd (inputs and weights plain tensors, f32 on the CPU: sampling, SDS,
+/// ranking) it is [`conv3d_direct`], about twice as fast as the explicit im2col
+/// (`cargo run -p ghop --example timings -- conv`: 16 channels at 16^3, batch 2, 9.7 ms
+/// vs 23.0 ms; 64 channels at 64^3 4.9 s vs 10.7 s). With autograd (measured on 2 CPU
+/// threads, 64 channels, 3^3 kernel): the explicit im2col is faster for small grids
+/// (16^3: forward ≈ equal, backward 0.13 s vs 0.23 s) and for large inputs that track
+/// a graph (64^3 forward 5.0 s vs 7.4 s, buffer chunked), but keeps all 27 shifted copies alive for backward (64^3 with grad: 4.9 GB peak vs
 /// 1.1 GB), so training-mode calls with a large column buffer use the conv2d-over-slices
 /// version.
 pub fn conv3d(x: &Tensor, w: &Tensor, b: Option<&Tensor>, cfg: Conv3dConfig) -> Result<Tensor> {
     let dm = check_dims(x, w, b, &cfg)?;
     let col_elems = dm.b * dm.c * dm.k.iter().product::<usize>() * dm.out.iter().product::<usize>();
     let tracking = x.track_op() || w.track_op() || b.is_some_and(|b| b.track_op());
+    let direct_ok = x.device().is_cpu() && x.dtype() == DType::F32 && w.dtype() == DType::F32;
+    if !tracking && direct_ok {
+        return conv3d_direct(x, w, b, cfg);
+    }
     if cfg.stride[1] != cfg.stride[2] || col_elems <= SMALL_COL_ELEMS || !tracking {
         conv3d_im2col(x, w, b, cfg)
     } else {
@@ -277,6 +287,80 @@ pub fn conv3d_im2col(
         Tensor::cat(&outs, 2)?
     };
     add_bias(y, b)
+}
+
+/// An im2col convolution for inference (CPU, f32; the result carries no gradient): the
+/// taps of each output position written in one pass as a row (`[positions, C*kvol]`),
+/// times the transposed kernel `[C*kvol, O]`.
+pub fn conv3d_direct(
+    x: &Tensor,
+    w: &Tensor,
+    b: Option<&Tensor>,
+    cfg: Conv3dConfig,
+) -> Result<Tensor> {
+    let dm = check_dims(x, w, b, &cfg)?;
+    if !x.device().is_cpu() || x.dtype() != DType::F32 {
+        candle_core::bail!("conv3d_direct: f32 on the CPU only, got {:?}", x.dtype());
+    }
+    let [sd, sh, sw] = cfg.stride;
+    let [pd, ph, pw] = cfg.padding;
+    let [kd, kh, kw] = dm.k;
+    let [id, ih, iw] = dm.i;
+    let [od, oh, ow] = dm.out;
+    let (bs, c, o) = (dm.b, dm.c, dm.o);
+    let kvol = kd * kh * kw;
+    // The input, zero-padded, so that every tap row is a plain slice copy.
+    let (zd, zh, zw) = (id + 2 * pd, ih + 2 * ph, iw + 2 * pw);
+    let xs = x.detach().flatten_all()?.to_vec1::<f32>()?;
+    let mut xp = vec![0f32; bs * c * zd * zh * zw];
+    for (bc, src) in xs.chunks_exact(id * ih * iw).enumerate() {
+        for z in 0..id {
+            for y in 0..ih {
+                let d = ((bc * zd + z + pd) * zh + y + ph) * zw + pw;
+                xp[d..d + iw].copy_from_slice(&src[(z * ih + y) * iw..][..iw]);
+            }
+        }
+    }
+    // [C*kvol, O]: one row of taps per output position times this is the gemm shape
+    // (tall, narrow) that the CPU matmul runs fastest.
+    let wt = w.detach().reshape((o, c * kvol))?.t()?.contiguous()?;
+    let kk = c * kvol;
+    let per_slice = bs * kk * oh * ow;
+    let chunk = (CHUNK_ELEMS / per_slice.max(1)).clamp(1, od);
+    let mut outs = Vec::with_capacity(od.div_ceil(chunk));
+    let mut start = 0;
+    while start < od {
+        let n = chunk.min(od - start);
+        let rows = n * oh * ow;
+        // [B, n*oh*ow, C*kvol]: for each output position, its taps in (c, a, b, e) order.
+        let mut col = vec![0f32; bs * rows * kk];
+        for (r, dst) in col.chunks_exact_mut(kk).enumerate() {
+            let (bi, pos) = (r / rows, r % rows);
+            let (zz, yy, xx) = (pos / (oh * ow), pos / ow % oh, pos % ow);
+            let (z0, y0, x0) = ((start + zz) * sd, yy * sh, xx * sw);
+            for ci in 0..c {
+                let vol = &xp[(bi * c + ci) * zd * zh * zw..];
+                for a in 0..kd {
+                    for bb in 0..kh {
+                        let line = ((z0 + a) * zh + y0 + bb) * zw + x0;
+                        let t = ci * kvol + (a * kh + bb) * kw;
+                        dst[t..t + kw].copy_from_slice(&vol[line..line + kw]);
+                    }
+                }
+            }
+        }
+        let col = Tensor::from_vec(col, (bs * rows, kk), x.device())?;
+        let y = col.matmul(&wt)?; // [B*rows, O]
+        let y = y.reshape((bs, rows, o))?.transpose(1, 2)?.contiguous()?;
+        outs.push(y.reshape((bs, o, n, oh, ow))?);
+        start += n;
+    }
+    let y = if outs.len() == 1 {
+        outs.pop().unwrap()
+    } else {
+        Tensor::cat(&outs, 2)?
+    };
+    add_bias(y, b.map(Tensor::detach).as_ref())
 }
 
 /// A 3D convolution layer (`torch.nn.Conv3d` with dilation 1, groups 1).
