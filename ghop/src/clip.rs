@@ -58,6 +58,7 @@ pub fn fetch_vocab(root: &Path) -> Result<PathBuf> {
 }
 
 /// OpenAI CLIP's byte-level BPE tokenizer.
+#[derive(Clone)]
 pub struct Tokenizer {
     encoder: HashMap<String, u32>,
     ranks: HashMap<(String, String), usize>,

@@ -39,6 +39,14 @@ fn reference() -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("reference json")).unwrap()
 }
 
+fn floats(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
 fn ids(v: &Value) -> Vec<u32> {
     v.as_array()
         .unwrap()
@@ -158,12 +166,7 @@ fn pooled_output_matches_numpy_clip_text_model() {
     .unwrap();
     let mut worst = 0f64;
     for case in r["model"].as_array().unwrap() {
-        let want: Vec<f64> = case["pooled"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap())
-            .collect();
+        let want = floats(&case["pooled"]);
         let got = tower
             .pooled(&ids(&case["ids"]))
             .unwrap()
@@ -184,21 +187,14 @@ fn embed_is_tokenize_then_pool_one_text_at_a_time() {
     let r = reference();
     let cfg = reference_config(&r);
     let tensors = tiny_tower(&cfg, "");
-    let path = ghop::clip::fetch_vocab(&harness::data::default_root()).unwrap();
-    let tower =
-        ClipText::from_tensors(tensors, "", cfg, Tokenizer::from_file(&path).unwrap()).unwrap();
+    let tower = ClipText::from_tensors(tensors, "", cfg, tokenizer().clone()).unwrap();
     let texts = ["", "an image of a hand grasping a mug"];
     let both = tower.embed(&texts).unwrap().to_vec2::<f32>().unwrap();
     let alone = tower.embed(&texts[1..]).unwrap().to_vec2::<f32>().unwrap();
     assert_eq!(both[1], alone[0]);
     let case = &r["model"][1];
     assert_eq!(case["text"], texts[1]);
-    let want: Vec<f64> = case["pooled"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect();
+    let want = floats(&case["pooled"]);
     let worst = alone[0]
         .iter()
         .zip(&want)
@@ -278,19 +274,14 @@ fn official_checkpoint_loads_with_its_text_tower() {
     let dev = Device::Cpu;
     let (varmap, _, _) = ghop::nn::build_on_varmap(&cfg, &dev).unwrap();
     let mut tensors: Vec<(String, Vec<usize>, Vec<f32>)> = vec![];
-    {
-        let data = varmap.data().lock().unwrap();
-        let mut names: Vec<&String> = data.keys().collect();
-        names.sort();
-        for n in names {
-            let t = data[n].as_tensor();
-            tensors.push((
-                n.clone(),
-                t.dims().to_vec(),
-                t.flatten_all().unwrap().to_vec1().unwrap(),
-            ));
-        }
-    }
+    let weights: HashMap<String, Tensor> = varmap
+        .data()
+        .lock()
+        .unwrap()
+        .iter()
+        .map(|(k, v)| (k.clone(), v.as_tensor().clone()))
+        .collect();
+    tensors.extend(common::ckpt_entries(&weights));
     let clip_cfg = ClipConfig {
         hidden: 64,
         layers: 1,
@@ -300,16 +291,7 @@ fn official_checkpoint_loads_with_its_text_tower() {
     };
     let prefix = ghop::clip::CKPT_PREFIX;
     let tower = tiny_tower(&clip_cfg, prefix);
-    let mut names: Vec<&String> = tower.keys().collect();
-    names.sort();
-    for n in names {
-        let t = &tower[n];
-        tensors.push((
-            n.clone(),
-            t.dims().to_vec(),
-            t.flatten_all().unwrap().to_vec1().unwrap(),
-        ));
-    }
+    tensors.extend(common::ckpt_entries(&tower));
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("mix_data");
     std::fs::create_dir_all(run.join("checkpoints")).unwrap();
@@ -324,16 +306,10 @@ fn official_checkpoint_loads_with_its_text_tower() {
     let prompt = "an image of a hand grasping a mug".to_string();
     let ctx = prior.context(std::slice::from_ref(&prompt)).unwrap();
     assert_eq!(ctx.dims(), &[1, 1, 64]);
-    let path = ghop::clip::default_vocab();
-    let direct = ClipText::from_tensors(
-        tower,
-        prefix,
-        clip_cfg,
-        Tokenizer::from_file(&path).unwrap(),
-    )
-    .unwrap()
-    .embed(&[prompt.as_str()])
-    .unwrap();
+    let direct = ClipText::from_tensors(tower, prefix, clip_cfg, tokenizer().clone())
+        .unwrap()
+        .embed(&[prompt.as_str()])
+        .unwrap();
     assert_eq!(
         ctx.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
         direct.flatten_all().unwrap().to_vec1::<f32>().unwrap()

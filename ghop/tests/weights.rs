@@ -52,22 +52,18 @@ fn official_checkpoint_layout_loads_like_safetensors() {
     let dev = Device::Cpu;
     let cfg = GhopConfig::small();
     let (varmap, _, _) = build_on_varmap(&cfg, &dev).unwrap();
-    let mut tensors = Vec::new();
-    {
-        let data = varmap.data().lock().unwrap();
-        let mut names: Vec<&String> = data.keys().collect();
-        names.sort();
-        for name in names {
-            let var = &data[name];
+    let values: std::collections::HashMap<String, Tensor> = varmap
+        .data()
+        .lock()
+        .unwrap()
+        .iter()
+        .map(|(name, var)| {
             let t = Tensor::randn(0f32, 0.05, var.shape(), &dev).unwrap();
             var.set(&t).unwrap();
-            tensors.push((
-                name.clone(),
-                var.dims().to_vec(),
-                t.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
-            ));
-        }
-    }
+            (name.clone(), t)
+        })
+        .collect();
+    let mut tensors = common::ckpt_entries(&values);
     tensors.push((
         "glide_model.text_cond_model.transformer.weight".into(),
         vec![2, 2],

@@ -150,6 +150,30 @@ pub fn conv3d(x: &Tensor, w: &Tensor, b: Option<&Tensor>, cfg: Conv3dConfig) -> 
     }
 }
 
+/// Runs `chunk(start, n)` over output depths `start..start + n`, as many slices at a time
+/// as keep `per_slice` elements each within `CHUNK_ELEMS`, and concatenates the results
+/// along `dim`.
+fn by_depth_chunks(
+    od: usize,
+    per_slice: usize,
+    dim: usize,
+    mut chunk: impl FnMut(usize, usize) -> Result<Tensor>,
+) -> Result<Tensor> {
+    let step = (CHUNK_ELEMS / per_slice.max(1)).clamp(1, od);
+    let mut outs = Vec::with_capacity(od.div_ceil(step));
+    let mut start = 0;
+    while start < od {
+        let n = step.min(od - start);
+        outs.push(chunk(start, n)?);
+        start += n;
+    }
+    if outs.len() == 1 {
+        Ok(outs.pop().unwrap())
+    } else {
+        Tensor::cat(&outs, dim)
+    }
+}
+
 /// Column buffers up to this many elements (128 MB in f32) go through im2col even when
 /// gradients are tracked.
 const SMALL_COL_ELEMS: usize = 32 * 1024 * 1024;
@@ -202,12 +226,7 @@ pub fn conv3d_slices(
     // Chunk the output depth so that the stacked input and the conv2d im2col buffer stay
     // bounded.
     let per_slice = (bs * kd * c * hp * wp).max(bs * oh * ow * kd * c * kh * kw);
-    let chunk = (CHUNK_ELEMS / per_slice.max(1)).clamp(1, od);
-
-    let mut outs = Vec::with_capacity(od.div_ceil(chunk));
-    let mut start = 0;
-    while start < od {
-        let n = chunk.min(od - start);
+    let y = by_depth_chunks(od, per_slice, 1, |start, n| {
         // For each depth tap a: input depth indices (start + j) * sd + a, j < n.
         let taps = (0..kd)
             .map(|a| strided_select(&xp, 1, start * sd + a, n, sd))
@@ -223,14 +242,8 @@ pub fn conv3d_slices(
         if dodge {
             y = y.narrow(3, 0, ow)?;
         }
-        outs.push(y.reshape((bs, n, o, oh, ow))?);
-        start += n;
-    }
-    let y = if outs.len() == 1 {
-        outs.pop().unwrap()
-    } else {
-        Tensor::cat(&outs, 1)?
-    };
+        y.reshape((bs, n, o, oh, ow))
+    })?;
     let y = y.permute((0, 2, 1, 3, 4))?.contiguous()?;
     add_bias(y, b)
 }
@@ -260,11 +273,7 @@ pub fn conv3d_im2col(
     let w2 = w.reshape((1, o, c * kvol))?;
 
     let per_slice = bs * c * kvol * oh * ow;
-    let chunk = (CHUNK_ELEMS / per_slice.max(1)).clamp(1, od);
-    let mut outs = Vec::with_capacity(od.div_ceil(chunk));
-    let mut start = 0;
-    while start < od {
-        let n = chunk.min(od - start);
+    let y = by_depth_chunks(od, per_slice, 2, |start, n| {
         let mut cols = Vec::with_capacity(kvol);
         for a in 0..kd {
             let xa = strided_select(&xp, 2, start * sd + a, n, sd)?;
@@ -278,14 +287,8 @@ pub fn conv3d_im2col(
         // [B, C, kvol, n, oh, ow] -> [B, C*kvol, n*oh*ow]
         let col = Tensor::stack(&cols, 2)?.reshape((bs, c * kvol, n * oh * ow))?;
         let y = w2.broadcast_matmul(&col)?; // [B, O, n*oh*ow]
-        outs.push(y.reshape((bs, o, n, oh, ow))?);
-        start += n;
-    }
-    let y = if outs.len() == 1 {
-        outs.pop().unwrap()
-    } else {
-        Tensor::cat(&outs, 2)?
-    };
+        y.reshape((bs, o, n, oh, ow))
+    })?;
     add_bias(y, b)
 }
 
@@ -326,11 +329,7 @@ pub fn conv3d_direct(
     let wt = w.detach().reshape((o, c * kvol))?.t()?.contiguous()?;
     let kk = c * kvol;
     let per_slice = bs * kk * oh * ow;
-    let chunk = (CHUNK_ELEMS / per_slice.max(1)).clamp(1, od);
-    let mut outs = Vec::with_capacity(od.div_ceil(chunk));
-    let mut start = 0;
-    while start < od {
-        let n = chunk.min(od - start);
+    let y = by_depth_chunks(od, per_slice, 2, |start, n| {
         let rows = n * oh * ow;
         // [B, n*oh*ow, C*kvol]: for each output position, its taps in (c, a, b, e) order.
         let mut col = vec![0f32; bs * rows * kk];
@@ -352,14 +351,8 @@ pub fn conv3d_direct(
         let col = Tensor::from_vec(col, (bs * rows, kk), x.device())?;
         let y = col.matmul(&wt)?; // [B*rows, O]
         let y = y.reshape((bs, rows, o))?.transpose(1, 2)?.contiguous()?;
-        outs.push(y.reshape((bs, o, n, oh, ow))?);
-        start += n;
-    }
-    let y = if outs.len() == 1 {
-        outs.pop().unwrap()
-    } else {
-        Tensor::cat(&outs, 2)?
-    };
+        y.reshape((bs, o, n, oh, ow))
+    })?;
     add_bias(y, b.map(Tensor::detach).as_ref())
 }
 

@@ -1,5 +1,4 @@
 //! Helpers the ghop integration tests share.
-#![allow(dead_code)]
 
 /// A PyTorch Lightning checkpoint as `torch.save` lays it out: a zip with
 /// `archive/data.pkl` (protocol 2: a dict whose `state_dict` is an OrderedDict of
@@ -84,4 +83,20 @@ pub fn write_ckpt(path: &std::path::Path, tensors: &[(String, Vec<usize>, Vec<f3
     z.start_file("archive/version", opts).unwrap();
     z.write_all(b"3\n").unwrap();
     z.finish().unwrap();
+}
+
+/// `write_ckpt`'s entries for named tensors, in name order.
+pub fn ckpt_entries(
+    tensors: &std::collections::HashMap<String, candle_core::Tensor>,
+) -> Vec<(String, Vec<usize>, Vec<f32>)> {
+    let mut names: Vec<&String> = tensors.keys().collect();
+    names.sort();
+    names
+        .into_iter()
+        .map(|n| {
+            let t = &tensors[n];
+            let values = t.flatten_all().unwrap().to_vec1().unwrap();
+            (n.clone(), t.dims().to_vec(), values)
+        })
+        .collect()
 }
