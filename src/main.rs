@@ -17,6 +17,12 @@ mod sweep;
 
 use clap::{Parser, Subcommand};
 
+/// mimalloc rather than the system allocator: G-HOP's CPU loops allocate and free
+/// megabyte tensors every step, which glibc hands back to the kernel and faults in
+/// again (an SDS iteration's backward took 180 ms with glibc, 110 ms with mimalloc).
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 #[derive(Parser)]
 #[command(
     name = "graspbench",

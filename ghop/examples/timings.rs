@@ -1,9 +1,13 @@
 //! Forward (and training step) times of the G-HOP UNet presets on this machine:
 //! `cargo run --release -p ghop --example timings -- [small|official|PATH.json] [batch]`;
 //! `-- sds` times the parts of one SDS iteration with the shipped prior on a sphere;
-//! `-- conv` the inference paths of a 3^3 convolution.
+//! `-- conv` the inference paths of a 3^3 convolution; `-- guided` the shipped prior's
+//! guided (batch-2) pass.
 
 use std::time::Instant;
+
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
@@ -17,6 +21,9 @@ fn main() -> anyhow::Result<()> {
     }
     if name == "conv" {
         return conv_paths();
+    }
+    if name == "guided" {
+        return guided_pass();
     }
     let batch: usize = args.get(2).map(|b| b.parse()).transpose()?.unwrap_or(1);
     let cfg = match name {
@@ -71,7 +78,7 @@ fn sds_parts() -> anyhow::Result<()> {
     let cond = prior.context(&["an image of a hand grasping a ball".to_string()])?;
     let uncond = prior.context(&[String::new()])?;
     let first = prior.first_stage();
-    let n = 5;
+    let n = 20;
     let (mut build, mut unet, mut back) = (0.0, 0.0, 0.0);
     for _ in 0..=n {
         let t0 = Instant::now();
@@ -113,6 +120,44 @@ fn sds_parts() -> anyhow::Result<()> {
         unet * k,
         back * k
     );
+    Ok(())
+}
+
+/// The shipped (frozen) prior's guided pass, as SDS runs it: conditional and
+/// unconditional in one batch of 2, 20 times.
+fn guided_pass() -> anyhow::Result<()> {
+    let dev = Device::Cpu;
+    let prior = ghop::prior::Prior::shipped(&dev)?;
+    let cond = prior.context(&["an image of a hand grasping a ball".to_string()])?;
+    let uncond = prior.context(&[String::new()])?;
+    let s = prior.cfg.unet.grid_size;
+    let x = Tensor::randn(0f32, 1.0, (1, prior.cfg.unet.in_channels, s, s, s), &dev)?;
+    let all = ghop::diffusion::Guided::All;
+    prior.guided_eps_at(&x, 50, &cond, &uncond, 4.0, &all)?;
+    let n = 20;
+    let t0 = Instant::now();
+    for _ in 0..n {
+        prior.guided_eps_at(&x, 50, &cond, &uncond, 4.0, &all)?;
+    }
+    println!(
+        "guided pass of the shipped prior (batch 2, {} threads): {:.1} ms",
+        candle_core::utils::get_num_threads(),
+        t0.elapsed().as_secs_f64() * 1e3 / n as f64
+    );
+    for b in [1usize, 5] {
+        let xb = x.repeat((b, 1, 1, 1, 1))?;
+        let t = Tensor::full(500u32, b, &dev)?;
+        let c = cond.repeat((b, 1, 1))?;
+        prior.unet.forward(&xb, &t, &c)?;
+        let t0 = Instant::now();
+        for _ in 0..n {
+            prior.unet.forward(&xb, &t, &c)?;
+        }
+        println!(
+            "  conditional pass, batch {b}: {:.1} ms per sample",
+            t0.elapsed().as_secs_f64() * 1e3 / (n * b) as f64
+        );
+    }
     Ok(())
 }
 

@@ -211,8 +211,18 @@ pub fn sdf_to_n(sdf_u: &Tensor, n_to_u: &Tensor) -> Result<Tensor> {
     sdf_to_n_res(sdf_u, n_to_u, SDF_RES)
 }
 
-/// [`sdf_to_n`] with an output resolution of `res` per axis.
+/// [`sdf_to_n`] with an output resolution of `res` per axis: one fused kernel on the
+/// CPU ([`crate::ops::sdf_resample`]), candle ops elsewhere ([`sdf_to_n_composed`]).
 pub fn sdf_to_n_res(sdf_u: &Tensor, n_to_u: &Tensor, res: usize) -> Result<Tensor> {
+    if crate::ops::sdf_resample::fused_ok(sdf_u, n_to_u) {
+        let op = crate::ops::sdf_resample::SdfToN { res };
+        return sdf_u.contiguous()?.apply_op2(&n_to_u.contiguous()?, op);
+    }
+    sdf_to_n_composed(sdf_u, n_to_u, res)
+}
+
+/// [`sdf_to_n_res`] from candle ops (any device; autograd through every step).
+pub fn sdf_to_n_composed(sdf_u: &Tensor, n_to_u: &Tensor, res: usize) -> Result<Tensor> {
     let (b, ch, _, _, _) = sdf_u.dims5()?;
     let (mb, _, _) = n_to_u.dims3()?;
     if ch != 1 || mb != b {

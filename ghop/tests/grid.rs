@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 use candle_core::{DType, Device, Tensor, Var};
 use ghop::grid::{
     field_query_axis, h_to_n, hand_frame, linspace, n_to_u_from_object_to_hand, object_sdf_grid,
-    sdf_to_n, sdf_to_n_res, skeletal_field, Normalisation,
+    sdf_to_n, sdf_to_n_composed, sdf_to_n_res, skeletal_field, Normalisation,
 };
 use ghop::mcubes::marching_cubes;
 use harness::primitives::{cuboid, icosphere};
@@ -451,4 +451,98 @@ fn marching_the_object_grid_recovers_the_object() {
     let want = mesh.signed_volume() * norm.scale.powi(3);
     let vol = out.signed_volume();
     assert!((vol - want).abs() < 0.03 * want, "volume {vol} vs {want}");
+}
+
+/// The fused CPU kernel (f32) against the composed candle ops run in f64: values,
+/// the transform's gradient and the volume's gradient, on a batch of two maps with
+/// points outside the box, clamped distances and border-clamped sampling.
+#[test]
+fn fused_sdf_to_n_matches_the_composed_ops() {
+    let (sdf32, _) = object_sdf_grid(&cuboid([0.05, 0.03, 0.02]), 12).unwrap();
+    let base = Tensor::from_vec(sdf32, (1, 1, 12, 12, 12), &Device::Cpu).unwrap();
+    let sdf64 = Tensor::cat(&[&base, &base.affine(0.5, 0.01).unwrap()], 0)
+        .unwrap()
+        .to_dtype(DType::F64)
+        .unwrap();
+    let norm = Normalisation {
+        centre: [0.004, -0.002, 0.001],
+        scale: 3.5,
+    };
+    let (a, b) = (0.4f64, -1.1f64);
+    let rot_a = [
+        [a.cos(), -a.sin(), 0.0],
+        [a.sin(), a.cos(), 0.0],
+        [0.0, 0.0, 1.0],
+    ];
+    let rot_b = [
+        [b.cos(), 0.0, b.sin()],
+        [0.0, 1.0, 0.0],
+        [-b.sin(), 0.0, b.cos()],
+    ];
+    let tr = Tensor::cat(
+        &[
+            transform(rot_a, [0.01, -0.02, 0.03]),
+            transform(rot_b, [-0.05, 0.0, 0.02]),
+        ],
+        0,
+    )
+    .unwrap();
+    let weights = Tensor::arange(0f64, 2.0 * 9f64.powi(3), &Device::Cpu)
+        .unwrap()
+        .affine(1e-3, -0.5)
+        .unwrap()
+        .cos()
+        .unwrap()
+        .reshape((2, 1, 9, 9, 9))
+        .unwrap();
+    let run = |dtype: DType, fused: bool| -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let sdf = Var::from_tensor(&sdf64.to_dtype(dtype).unwrap()).unwrap();
+        let trv = Var::from_tensor(&tr.to_dtype(dtype).unwrap()).unwrap();
+        let m = n_to_u_from_object_to_hand(trv.as_tensor(), &norm, [0.0, 0.01, 0.02]).unwrap();
+        let out = if fused {
+            sdf_to_n_res(sdf.as_tensor(), &m, 9).unwrap()
+        } else {
+            sdf_to_n_composed(sdf.as_tensor(), &m, 9).unwrap()
+        };
+        let loss = (out.to_dtype(DType::F64).unwrap() * &weights)
+            .unwrap()
+            .sum_all()
+            .unwrap();
+        let grads = loss.backward().unwrap();
+        let flat = |t: &Tensor| -> Vec<f64> {
+            t.to_dtype(DType::F64)
+                .unwrap()
+                .flatten_all()
+                .unwrap()
+                .to_vec1()
+                .unwrap()
+        };
+        (
+            flat(&out),
+            flat(grads.get(trv.as_tensor()).unwrap()),
+            flat(grads.get(sdf.as_tensor()).unwrap()),
+        )
+    };
+    let (v_ref, gm_ref, gs_ref) = run(DType::F64, false);
+    let (v, gm, gs) = run(DType::F32, true);
+    let clamped = v_ref.iter().filter(|x| x.abs() >= 1.0).count();
+    let inside = v_ref.iter().filter(|x| x.abs() < 1.0).count();
+    assert!(
+        clamped > 50 && inside > 50,
+        "{clamped} clamped, {inside} not"
+    );
+    let close = |what: &str, got: &[f64], want: &[f64], tol: f64| {
+        assert_eq!(got.len(), want.len());
+        let scale = want.iter().fold(0f64, |m, x| m.max(x.abs()));
+        for (i, (g, w)) in got.iter().zip(want).enumerate() {
+            assert!(
+                (g - w).abs() <= tol * (1.0 + scale),
+                "{what}[{i}]: {g} vs {w}"
+            );
+        }
+    };
+    close("values", &v, &v_ref, 1e-5);
+    close("transform gradient", &gm, &gm_ref, 1e-4);
+    close("volume gradient", &gs, &gs_ref, 1e-5);
+    assert!(gm.iter().any(|g| g.abs() > 1e-3), "{gm:?}");
 }

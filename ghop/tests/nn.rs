@@ -387,3 +387,121 @@ fn bench_small_vqvae_batch1() {
         (t2 - t1).as_secs_f64() * 1e3
     );
 }
+
+/// GroupNorm, alone, with SiLU and with FiLM + SiLU, on both paths (the fused inference
+/// kernel for plain tensors, candle ops when the input tracks a gradient) against the
+/// formula written out here in f64.
+#[test]
+fn group_norm_paths_match_the_formula() {
+    use candle_core::{Module, Var};
+    let dev = Device::Cpu;
+    let (b, c, s, groups, eps) = (2usize, 8usize, 27usize, 4usize, 1e-5);
+    let xv: Vec<f32> = (0..b * c * s)
+        .map(|i| (i as f32 * 0.37).sin() * 2.0 + 0.3 * (i % 5) as f32)
+        .collect();
+    let wv: Vec<f32> = (0..c).map(|i| 0.5 + 0.1 * i as f32).collect();
+    let bv: Vec<f32> = (0..c).map(|i| -0.2 + 0.05 * i as f32).collect();
+    let scv: Vec<f32> = (0..b * c).map(|i| 0.1 * (i as f32).cos()).collect();
+    let shv: Vec<f32> = (0..b * c).map(|i| 0.3 * (i as f32).sin()).collect();
+    let tensors = std::collections::HashMap::from([
+        (
+            "weight".to_string(),
+            Tensor::new(wv.as_slice(), &dev).unwrap(),
+        ),
+        (
+            "bias".to_string(),
+            Tensor::new(bv.as_slice(), &dev).unwrap(),
+        ),
+    ]);
+    let gn = ghop::nn::norm::group_norm(
+        groups,
+        c,
+        eps,
+        VarBuilder::from_tensors(tensors, DType::F32, &dev),
+    )
+    .unwrap();
+    // The formula.
+    let cg = c / groups;
+    let want = |film: bool, silu: bool| -> Vec<f64> {
+        let mut out = vec![0f64; xv.len()];
+        for bi in 0..b {
+            for g in 0..groups {
+                let idx: Vec<usize> = (0..cg * s).map(|k| (bi * c + g * cg) * s + k).collect();
+                let n = idx.len() as f64;
+                let mean = idx.iter().map(|&i| f64::from(xv[i])).sum::<f64>() / n;
+                let var = idx
+                    .iter()
+                    .map(|&i| (f64::from(xv[i]) - mean).powi(2))
+                    .sum::<f64>()
+                    / n;
+                for &i in &idx {
+                    let ch = (i / s) % c;
+                    let mut y = (f64::from(xv[i]) - mean) / (var + eps).sqrt() * f64::from(wv[ch])
+                        + f64::from(bv[ch]);
+                    if film {
+                        y = y * (1.0 + f64::from(scv[bi * c + ch])) + f64::from(shv[bi * c + ch]);
+                    }
+                    if silu {
+                        y /= 1.0 + (-y).exp();
+                    }
+                    out[i] = y;
+                }
+            }
+        }
+        out
+    };
+    let x = Tensor::from_vec(xv.clone(), (b, c, 3, 3, 3), &dev).unwrap();
+    let scale = Tensor::from_vec(scv.clone(), (b, c, 1, 1, 1), &dev).unwrap();
+    let shift = Tensor::from_vec(shv.clone(), (b, c, 1, 1, 1), &dev).unwrap();
+    let tracked = Var::from_tensor(&x).unwrap();
+    for (path, input) in [("fused", &x), ("composed", tracked.as_tensor())] {
+        let got = [
+            (gn.forward(input).unwrap(), want(false, false)),
+            (gn.forward_silu(input).unwrap(), want(false, true)),
+            (
+                gn.forward_film_silu(input, &scale, &shift).unwrap(),
+                want(true, true),
+            ),
+        ];
+        for (k, (y, w)) in got.iter().enumerate() {
+            assert_eq!(y.dims(), x.dims());
+            let y: Vec<f32> = y.flatten_all().unwrap().to_vec1().unwrap();
+            for (i, (a, e)) in y.iter().zip(w).enumerate() {
+                assert!(
+                    (f64::from(*a) - e).abs() < 1e-5,
+                    "{path} form {k} [{i}]: {a} vs {e}"
+                );
+            }
+        }
+    }
+}
+
+/// The shipped prior's inference UNet (plain tensors: fused GroupNorm, fused softmax,
+/// direct convolution) gives what the trainable network on the same variables gives
+/// (candle ops with autograd) on a batch of two.
+#[test]
+fn inference_kernels_match_the_trainable_network() {
+    let dev = Device::Cpu;
+    let prior = ghop::prior::Prior::shipped(&dev).unwrap();
+    let vb = VarBuilder::from_varmap(&prior.varmap, DType::F32, &dev);
+    let (trainable, _) = ghop::nn::build_on(&prior.cfg, vb).unwrap();
+    let u = &prior.cfg.unet;
+    let n = u.in_channels * u.grid_size.pow(3);
+    let x: Vec<f32> = (0..2 * n).map(|i| (i as f32 * 0.013).sin()).collect();
+    let s = u.grid_size;
+    let x = Tensor::from_vec(x, (2, u.in_channels, s, s, s), &dev).unwrap();
+    let t = Tensor::new(&[40u32, 700], &dev).unwrap();
+    let ctx = prior
+        .context(&["an image of a hand grasping a mug".into(), String::new()])
+        .unwrap();
+    let run = |unet: &UNet3d| -> Vec<f32> {
+        let y = unet.forward(&x, &t, &ctx).unwrap();
+        y.flatten_all().unwrap().to_vec1().unwrap()
+    };
+    let (a, b) = (run(&prior.unet), run(&trainable));
+    let scale = b.iter().fold(0f32, |m, v| m.max(v.abs()));
+    assert!(scale > 0.1, "{scale}");
+    for (i, (p, q)) in a.iter().zip(&b).enumerate() {
+        assert!((p - q).abs() < 1e-4 * (1.0 + scale), "[{i}]: {p} vs {q}");
+    }
+}

@@ -3,9 +3,10 @@
 //! context, GEGLU feed-forward, pre-LayerNorms), zero-initialised 1^3 `proj_out`, residual.
 
 use candle_core::{Module, Result, Tensor, D};
-use candle_nn::{GroupNorm, Linear, VarBuilder};
+use candle_nn::{Linear, VarBuilder};
 
 use super::blocks::{chunk2_last, conv_same, conv_same_zero, layer_norm, LayerNorm};
+use super::norm::{group_norm, GroupNorm};
 use crate::ops::Conv3d;
 
 /// Multi-head scaled dot-product attention of `q` `[B, N, H*d]` over `k`, `v`
@@ -20,11 +21,11 @@ pub fn multi_head_attention(q: &Tensor, k: &Tensor, v: &Tensor, heads: usize) ->
             .contiguous()?
             .reshape((b * heads, len, d))
     };
-    let q = split(q, n)?;
+    // The 1/sqrt(d) scale on q, not on the n x m similarities (fewer elements).
+    let q = (split(q, n)? * (d as f64).powf(-0.5))?;
     let k = split(k, m)?;
     let v = split(v, m)?;
-    let scale = (d as f64).powf(-0.5);
-    let sim = (q.matmul(&k.t()?)? * scale)?;
+    let sim = q.matmul(&k.t()?)?;
     let attn = softmax_last(&sim)?;
     attn.matmul(&v)?
         .reshape((b, heads, n, d))?
@@ -168,7 +169,7 @@ impl SpatialTransformer {
     /// Build at `vb` (e.g. `input_blocks.5.1`).
     pub fn new(channels: usize, o: &TransformerOpts, vb: VarBuilder) -> Result<Self> {
         let inner = o.heads * o.dim_head;
-        let norm = candle_nn::group_norm(o.groups, channels, o.norm_eps, vb.pp("norm"))?;
+        let norm = group_norm(o.groups, channels, o.norm_eps, vb.pp("norm"))?;
         let proj_in = conv_same(channels, inner, 1, vb.pp("proj_in"))?;
         let tb = vb.pp("transformer_blocks");
         let blocks = (0..o.depth)
@@ -200,8 +201,12 @@ impl SpatialTransformer {
     }
 }
 
-/// Last-dimension softmax built from differentiable ops (candle-nn's fused
-/// `softmax_last_dim` has no backward pass).
+/// Last-dimension softmax: candle-nn's fused kernel when nothing needs a gradient (it
+/// has no backward pass), differentiable ops otherwise.
 pub fn softmax_last(x: &Tensor) -> Result<Tensor> {
-    candle_nn::ops::softmax(x, D::Minus1)
+    if x.track_op() {
+        candle_nn::ops::softmax(x, D::Minus1)
+    } else {
+        candle_nn::ops::softmax_last_dim(&x.contiguous()?)
+    }
 }

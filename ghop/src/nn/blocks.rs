@@ -2,9 +2,10 @@
 //! initialisation, nearest upsampling, the UNet residual block and resamplers.
 
 use candle_core::{Module, Result, Tensor, D};
-use candle_nn::{Dropout, GroupNorm, Init, Linear, VarBuilder};
+use candle_nn::{Dropout, Init, Linear, VarBuilder};
 
 use super::config::Resample;
+use super::norm::{group_norm, GroupNorm};
 use crate::ops::{conv3d_layer, Conv3d, Conv3dConfig};
 
 /// A k^3 convolution, stride 1, padding k/2 ("same"), parameters `weight`, `bias`.
@@ -107,12 +108,12 @@ impl ResBlock {
     /// Build at `vb` (e.g. `input_blocks.1.0`).
     pub fn new(in_c: usize, out_c: usize, o: ResBlockOpts, vb: VarBuilder) -> Result<Self> {
         let il = vb.pp("in_layers");
-        let in_norm = candle_nn::group_norm(o.groups, in_c, o.eps, il.pp("0"))?;
+        let in_norm = group_norm(o.groups, in_c, o.eps, il.pp("0"))?;
         let in_conv = conv_same(in_c, out_c, 3, il.pp("2"))?;
         let emb_out = if o.scale_shift { 2 * out_c } else { out_c };
         let emb = candle_nn::linear(o.emb_channels, emb_out, vb.pp("emb_layers").pp("1"))?;
         let ol = vb.pp("out_layers");
-        let out_norm = candle_nn::group_norm(o.groups, out_c, o.eps, ol.pp("0"))?;
+        let out_norm = group_norm(o.groups, out_c, o.eps, ol.pp("0"))?;
         let out_conv = conv_same_zero(out_c, out_c, 3, ol.pp("3"))?;
         let skip = if in_c == out_c {
             None
@@ -133,19 +134,18 @@ impl ResBlock {
 
     /// `x`: `[B, C, D, H, W]`, `emb`: `[B, emb_channels]`.
     pub fn forward(&self, x: &Tensor, emb: &Tensor, train: bool) -> Result<Tensor> {
-        let h = self.in_conv.forward(&self.in_norm.forward(x)?.silu()?)?;
+        let h = self.in_conv.forward(&self.in_norm.forward_silu(x)?)?;
         let e = self.emb.forward(&emb.silu()?)?;
         let (b, c2) = e.dims2()?;
         let e = e.reshape((b, c2, 1, 1, 1))?;
         let h = if self.scale_shift {
             let scale = e.narrow(1, 0, c2 / 2)?;
             let shift = e.narrow(1, c2 / 2, c2 / 2)?;
-            let n = self.out_norm.forward(&h)?;
-            n.broadcast_mul(&(scale + 1.0)?)?.broadcast_add(&shift)?
+            self.out_norm.forward_film_silu(&h, &scale, &shift)?
         } else {
-            self.out_norm.forward(&h.broadcast_add(&e)?)?
+            self.out_norm.forward_silu(&h.broadcast_add(&e)?)?
         };
-        let h = self.dropout.forward(&h.silu()?, train)?;
+        let h = self.dropout.forward(&h, train)?;
         let h = self.out_conv.forward(&h)?;
         match &self.skip {
             Some(s) => s.forward(x)? + h,

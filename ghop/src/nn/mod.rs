@@ -5,6 +5,7 @@
 pub mod attention;
 pub mod blocks;
 pub mod config;
+pub mod norm;
 pub mod unet;
 pub mod vqvae;
 

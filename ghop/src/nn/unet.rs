@@ -13,7 +13,9 @@
 //! - `out.{0,2}`: GroupNorm, SiLU, zero-initialised 3^3 conv -> out_channels.
 
 use candle_core::{DType, Module, Result, Tensor};
-use candle_nn::{GroupNorm, Linear, VarBuilder};
+use candle_nn::{Linear, VarBuilder};
+
+use super::norm::GroupNorm;
 
 use super::attention::{SpatialTransformer, TransformerOpts};
 use super::blocks::{
@@ -172,7 +174,7 @@ impl UNet3d {
         }
 
         let o = vb.pp("out");
-        let out_norm = candle_nn::group_norm(cfg.norm_groups, ch, cfg.norm_eps, o.pp("0"))?;
+        let out_norm = super::norm::group_norm(cfg.norm_groups, ch, cfg.norm_eps, o.pp("0"))?;
         let out_conv = conv_same_zero(ch, cfg.out_channels, 3, o.pp("2"))?;
         Ok(Self {
             cfg: cfg.clone(),
@@ -235,6 +237,6 @@ impl UNet3d {
             h = Tensor::cat(&[&h, &skip], 1)?;
             h = m.forward(&h, &emb, &context, train)?;
         }
-        self.out_conv.forward(&self.out_norm.forward(&h)?.silu()?)
+        self.out_conv.forward(&self.out_norm.forward_silu(&h)?)
     }
 }

@@ -5,7 +5,9 @@
 //! `post_quant_conv`, and the normalisation buffers `mean`, `std`.
 
 use candle_core::{DType, Module, Result, Tensor, D};
-use candle_nn::{GroupNorm, Init, VarBuilder};
+use candle_nn::{Init, VarBuilder};
+
+use super::norm::GroupNorm;
 
 use super::attention::softmax_last;
 use super::blocks::{conv_same, upsample_nearest};
@@ -27,7 +29,7 @@ pub fn vq_groups(c: usize) -> usize {
 }
 
 fn norm(c: usize, eps: f64, vb: VarBuilder) -> Result<GroupNorm> {
-    candle_nn::group_norm(vq_groups(c), c, eps, vb)
+    super::norm::group_norm(vq_groups(c), c, eps, vb)
 }
 
 /// `ResnetBlock` without timestep input: norm1, swish, conv1, norm2, swish, dropout,
@@ -59,10 +61,8 @@ impl ResnetBlock {
     }
 
     fn forward(&self, x: &Tensor, train: bool) -> Result<Tensor> {
-        let h = self.conv1.forward(&self.norm1.forward(x)?.silu()?)?;
-        let h = self
-            .dropout
-            .forward(&self.norm2.forward(&h)?.silu()?, train)?;
+        let h = self.conv1.forward(&self.norm1.forward_silu(x)?)?;
+        let h = self.dropout.forward(&self.norm2.forward_silu(&h)?, train)?;
         let h = self.conv2.forward(&h)?;
         match &self.shortcut {
             Some(s) => s.forward(x)? + h,

@@ -127,9 +127,9 @@ fn add_bias(y: Tensor, b: Option<&Tensor>) -> Result<Tensor> {
 /// (PyTorch's `Conv3d`: cross-correlation, dilation 1, groups 1).
 ///
 /// Without autograd (inputs and weights plain tensors, f32 on the CPU: sampling, SDS,
-/// ranking) it is [`conv3d_direct`], about twice as fast as the explicit im2col
-/// (`cargo run -p ghop --example timings -- conv`: 16 channels at 16^3, batch 2, 9.7 ms
-/// vs 23.0 ms; 64 channels at 64^3 4.9 s vs 10.7 s). With autograd (measured on 2 CPU
+/// ranking) it is [`conv3d_direct`], faster than the explicit im2col
+/// (`cargo run --release -p ghop --example timings -- conv`: 16 channels at 16^3,
+/// batch 2, 3.9 ms vs 5.4 ms; 64 channels at 64^3 2.3 s vs 3.6 s). With autograd (measured on 2 CPU
 /// threads, 64 channels, 3^3 kernel): the explicit im2col is faster for small grids
 /// (16^3: forward ≈ equal, backward 0.13 s vs 0.23 s) and for large inputs that track
 /// a graph (64^3 forward 5.0 s vs 7.4 s, buffer chunked), but keeps all 27 shifted copies alive for backward (64^3 with grad: 4.9 GB peak vs
@@ -292,9 +292,12 @@ pub fn conv3d_im2col(
     add_bias(y, b)
 }
 
-/// An im2col convolution for inference (CPU, f32; the result carries no gradient): the
-/// taps of each output position written in one pass as a row (`[positions, C*kvol]`),
-/// times the transposed kernel `[C*kvol, O]`.
+/// Inference convolution on the CPU (f32, no autograd): the column buffer
+/// `[B, C*k^3, D'*H'*W']` is appended row after row from the zero-padded input (a row
+/// per channel and tap, each a run of `W'` values per output line, so nothing is
+/// zeroed or transposed), and one batched matmul `[O, C*k^3 (+1)] x cols` writes
+/// `[B, O, D'H'W']`, already in NCDHW order; the bias is the kernel's last column
+/// against a row of ones. A 1^3 kernel without padding or stride is the matmul alone.
 pub fn conv3d_direct(
     x: &Tensor,
     w: &Tensor,
@@ -312,51 +315,78 @@ pub fn conv3d_direct(
     let [od, oh, ow] = dm.out;
     let (bs, c, o) = (dm.b, dm.c, dm.o);
     let kvol = kd * kh * kw;
-    // The input, zero-padded, so that every tap row is a plain slice copy.
+    let kk = c * kvol;
+    let x = x.detach();
+    if kvol == 1 && cfg == Conv3dConfig::default() {
+        let w2 = w.detach().reshape((1, o, kk))?;
+        let y = w2.broadcast_matmul(&x.reshape((bs, c, id * ih * iw))?)?;
+        return add_bias(
+            y.reshape((bs, o, od, oh, ow))?,
+            b.map(Tensor::detach).as_ref(),
+        );
+    }
+    // The bias rides in the matmul: one more column of the kernel, one more row of ones.
+    let (w2, rows_k) = match b {
+        Some(b) => {
+            let wb = Tensor::cat(
+                &[w.detach().reshape((o, kk))?, b.detach().reshape((o, 1))?],
+                1,
+            )?;
+            (wb.reshape((1, o, kk + 1))?, kk + 1)
+        }
+        None => (w.detach().reshape((1, o, kk))?, kk),
+    };
     let (zd, zh, zw) = (id + 2 * pd, ih + 2 * ph, iw + 2 * pw);
-    let xs = x.detach().flatten_all()?.to_vec1::<f32>()?;
-    let mut xp = vec![0f32; bs * c * zd * zh * zw];
-    for (bc, src) in xs.chunks_exact(id * ih * iw).enumerate() {
-        for z in 0..id {
-            for y in 0..ih {
-                let d = ((bc * zd + z + pd) * zh + y + ph) * zw + pw;
-                xp[d..d + iw].copy_from_slice(&src[(z * ih + y) * iw..][..iw]);
+    let xs = x.flatten_all()?.to_vec1::<f32>()?;
+    let padded = pd + ph + pw > 0;
+    let xp = if padded {
+        let mut xp = vec![0f32; bs * c * zd * zh * zw];
+        for (bc, src) in xs.chunks_exact(id * ih * iw).enumerate() {
+            for z in 0..id {
+                for y in 0..ih {
+                    let d = ((bc * zd + z + pd) * zh + y + ph) * zw + pw;
+                    xp[d..d + iw].copy_from_slice(&src[(z * ih + y) * iw..][..iw]);
+                }
             }
         }
-    }
-    // [C*kvol, O]: one row of taps per output position times this is the gemm shape
-    // (tall, narrow) that the CPU matmul runs fastest.
-    let wt = w.detach().reshape((o, c * kvol))?.t()?.contiguous()?;
-    let kk = c * kvol;
+        xp
+    } else {
+        xs
+    };
     let per_slice = bs * kk * oh * ow;
     let y = by_depth_chunks(od, per_slice, 2, |start, n| {
         let rows = n * oh * ow;
-        // [B, n*oh*ow, C*kvol]: for each output position, its taps in (c, a, b, e) order.
-        let mut col = vec![0f32; bs * rows * kk];
-        for (r, dst) in col.chunks_exact_mut(kk).enumerate() {
-            let (bi, pos) = (r / rows, r % rows);
-            let (zz, yy, xx) = (pos / (oh * ow), pos / ow % oh, pos % ow);
-            let (z0, y0, x0) = ((start + zz) * sd, yy * sh, xx * sw);
-            for ci in 0..c {
-                let vol = &xp[(bi * c + ci) * zd * zh * zw..];
-                for a in 0..kd {
-                    for bb in 0..kh {
-                        let line = ((z0 + a) * zh + y0 + bb) * zw + x0;
-                        let t = ci * kvol + (a * kh + bb) * kw;
-                        dst[t..t + kw].copy_from_slice(&vol[line..line + kw]);
+        let mut col = Vec::with_capacity(bs * rows_k * rows);
+        for (v, vol) in xp.chunks_exact(zd * zh * zw).enumerate() {
+            if v % c == 0 && v > 0 && rows_k > kk {
+                col.resize(col.len() + rows, 1.0);
+            }
+            for a in 0..kd {
+                for bb in 0..kh {
+                    for e in 0..kw {
+                        for z in start..start + n {
+                            for y in 0..oh {
+                                let line = ((z * sd + a) * zh + y * sh + bb) * zw + e;
+                                if sw == 1 {
+                                    col.extend_from_slice(&vol[line..line + ow]);
+                                } else {
+                                    col.extend((0..ow).map(|xx| vol[line + xx * sw]));
+                                }
+                            }
+                        }
                     }
                 }
             }
         }
-        let col = Tensor::from_vec(col, (bs * rows, kk), x.device())?;
-        let y = col.matmul(&wt)?; // [B*rows, O]
-        let y = y.reshape((bs, rows, o))?.transpose(1, 2)?.contiguous()?;
-        y.reshape((bs, o, n, oh, ow))
+        if rows_k > kk {
+            col.resize(col.len() + rows, 1.0);
+        }
+        let col = Tensor::from_vec(col, (bs, rows_k, rows), x.device())?;
+        w2.broadcast_matmul(&col)?.reshape((bs, o, n, oh, ow))
     })?;
-    add_bias(y, b.map(Tensor::detach).as_ref())
+    Ok(y)
 }
 
-/// A 3D convolution layer (`torch.nn.Conv3d` with dilation 1, groups 1).
 #[derive(Clone, Debug)]
 pub struct Conv3d {
     pub weight: Tensor,
