@@ -656,3 +656,44 @@ fn grid_sample_grid_gradient_is_zero_where_clamped() {
     assert_eq!(gg[3], 0.0);
     assert!(gg[1].abs() > 0.1 && gg[2].abs() > 0.1);
 }
+
+/// The kernels' `exp` against f64 `exp` on a dense sweep of its range: within 2 ulp
+/// (relative 2.4e-7); and softmax rows sum to 1 and match the f64 formula.
+#[test]
+fn fast_exp_and_softmax_match_f64() {
+    use ghop::ops::exp::{exp_f32, silu_f32, softmax_rows};
+    let mut worst = 0f64;
+    let n = 200_000;
+    for i in 0..=n {
+        let x = -87.0 + 175.0 * i as f64 / n as f64;
+        let x32 = x as f32;
+        let want = f64::from(x32).exp();
+        let rel = (f64::from(exp_f32(x32)) - want).abs() / want;
+        worst = worst.max(rel);
+    }
+    assert!(worst < 2.4e-7, "worst relative error {worst}");
+    assert_eq!(exp_f32(0.0), 1.0);
+    for x in [-30.0f32, -2.5, -0.1, 0.0, 0.7, 3.0, 40.0] {
+        let want = f64::from(x) / (1.0 + (-f64::from(x)).exp());
+        assert!(
+            (f64::from(silu_f32(x)) - want).abs() <= 1e-6 * (1.0 + want.abs()),
+            "silu({x})"
+        );
+    }
+    let mut rows: Vec<f32> = (0..3 * 7)
+        .map(|i| ((i * 37 % 11) as f32 - 5.0) * 1.7)
+        .collect();
+    let orig = rows.clone();
+    softmax_rows(&mut rows, 7);
+    for (r, o) in rows.chunks(7).zip(orig.chunks(7)) {
+        let m = o
+            .iter()
+            .fold(f64::NEG_INFINITY, |m, &v| m.max(f64::from(v)));
+        let z: f64 = o.iter().map(|&v| (f64::from(v) - m).exp()).sum();
+        for (g, &v) in r.iter().zip(o) {
+            let want = (f64::from(v) - m).exp() / z;
+            assert!((f64::from(*g) - want).abs() < 1e-6, "{g} vs {want}");
+        }
+        assert!((r.iter().map(|&v| f64::from(v)).sum::<f64>() - 1.0).abs() < 1e-6);
+    }
+}

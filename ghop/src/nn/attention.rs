@@ -201,12 +201,18 @@ impl SpatialTransformer {
     }
 }
 
-/// Last-dimension softmax: candle-nn's fused kernel when nothing needs a gradient (it
-/// has no backward pass), differentiable ops otherwise.
+/// Last-dimension softmax: differentiable ops when a gradient is needed, else one pass
+/// per row ([`crate::ops::exp::softmax_rows`] on the CPU, candle-nn's fused kernel
+/// elsewhere; neither has a backward pass).
 pub fn softmax_last(x: &Tensor) -> Result<Tensor> {
     if x.track_op() {
-        candle_nn::ops::softmax(x, D::Minus1)
-    } else {
-        candle_nn::ops::softmax_last_dim(&x.contiguous()?)
+        return candle_nn::ops::softmax(x, D::Minus1);
     }
+    if x.device().is_cpu() && x.dtype() == candle_core::DType::F32 {
+        let dims = x.dims().to_vec();
+        let mut v = x.flatten_all()?.to_vec1::<f32>()?;
+        crate::ops::exp::softmax_rows(&mut v, dims[dims.len() - 1]);
+        return Tensor::from_vec(v, dims, x.device());
+    }
+    candle_nn::ops::softmax_last_dim(&x.contiguous()?)
 }

@@ -9,6 +9,8 @@
 use candle_core::{DType, Module, Result, Tensor};
 use candle_nn::{Init, VarBuilder};
 
+use crate::ops::exp::silu_f32;
+
 /// GroupNorm over `[B, C, ...]` with per-channel `weight` and `bias`.
 #[derive(Clone, Debug)]
 pub struct GroupNorm {
@@ -121,10 +123,7 @@ impl GroupNorm {
                     let (a, k) = (a as f32, k as f32);
                     let line = &seg[ci * s..(ci + 1) * s];
                     if silu {
-                        out.extend(line.iter().map(|&v| {
-                            let y = v * a + k;
-                            y / (1.0 + (-y).exp())
-                        }));
+                        out.extend(line.iter().map(|&v| silu_f32(v * a + k)));
                     } else {
                         out.extend(line.iter().map(|&v| v * a + k));
                     }
