@@ -15,13 +15,12 @@
 use candle_core::{DType, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder};
 
-use super::norm::GroupNorm;
-
 use super::attention::{SpatialTransformer, TransformerOpts};
 use super::blocks::{
     conv_same, conv_same_zero, timestep_embedding, Downsample, ResBlock, ResBlockOpts, Upsample,
 };
 use super::config::UNetConfig;
+use super::norm::{group_norm, GroupNorm};
 use crate::ops::Conv3d;
 
 #[derive(Clone, Debug)]
@@ -174,7 +173,7 @@ impl UNet3d {
         }
 
         let o = vb.pp("out");
-        let out_norm = super::norm::group_norm(cfg.norm_groups, ch, cfg.norm_eps, o.pp("0"))?;
+        let out_norm = group_norm(cfg.norm_groups, ch, cfg.norm_eps, o.pp("0"))?;
         let out_conv = conv_same_zero(ch, cfg.out_channels, 3, o.pp("2"))?;
         Ok(Self {
             cfg: cfg.clone(),

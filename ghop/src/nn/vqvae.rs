@@ -7,11 +7,10 @@
 use candle_core::{DType, Module, Result, Tensor, D};
 use candle_nn::{Init, VarBuilder};
 
-use super::norm::GroupNorm;
-
 use super::attention::softmax_last;
 use super::blocks::{conv_same, upsample_nearest};
 use super::config::{OutActivation, VqVaeConfig};
+use super::norm::{group_norm, GroupNorm};
 use crate::ops::{conv3d_layer, Conv3d, Conv3dConfig};
 
 /// Names (relative to `ae.model`) that are buffers, not trainable parameters.
@@ -29,7 +28,7 @@ pub fn vq_groups(c: usize) -> usize {
 }
 
 fn norm(c: usize, eps: f64, vb: VarBuilder) -> Result<GroupNorm> {
-    super::norm::group_norm(vq_groups(c), c, eps, vb)
+    group_norm(vq_groups(c), c, eps, vb)
 }
 
 /// `ResnetBlock` without timestep input: norm1, swish, conv1, norm2, swish, dropout,

@@ -292,6 +292,11 @@ pub fn conv3d_im2col(
     add_bias(y, b)
 }
 
+/// The kernel's taps `(depth, height, width)` in weight order.
+fn taps([kd, kh, kw]: [usize; 3]) -> impl Iterator<Item = (usize, usize, usize)> {
+    (0..kd).flat_map(move |a| (0..kh).flat_map(move |b| (0..kw).map(move |e| (a, b, e))))
+}
+
 /// Inference convolution on the CPU (f32, no autograd): the column buffer
 /// `[B, C*k^3, D'*H'*W']` is appended row after row from the zero-padded input (a row
 /// per channel and tap, each a run of `W'` values per output line, so nothing is
@@ -357,29 +362,23 @@ pub fn conv3d_direct(
     let y = by_depth_chunks(od, per_slice, 2, |start, n| {
         let rows = n * oh * ow;
         let mut col = Vec::with_capacity(bs * rows_k * rows);
-        for (v, vol) in xp.chunks_exact(zd * zh * zw).enumerate() {
-            if v % c == 0 && v > 0 && rows_k > kk {
-                col.resize(col.len() + rows, 1.0);
-            }
-            for a in 0..kd {
-                for bb in 0..kh {
-                    for e in 0..kw {
-                        for z in start..start + n {
-                            for y in 0..oh {
-                                let line = ((z * sd + a) * zh + y * sh + bb) * zw + e;
-                                if sw == 1 {
-                                    col.extend_from_slice(&vol[line..line + ow]);
-                                } else {
-                                    col.extend((0..ow).map(|xx| vol[line + xx * sw]));
-                                }
+        let zvol = zd * zh * zw;
+        for item in xp.chunks_exact(c * zvol) {
+            for vol in item.chunks_exact(zvol) {
+                for (a, bb, e) in taps(dm.k) {
+                    for z in start..start + n {
+                        for y in 0..oh {
+                            let line = ((z * sd + a) * zh + y * sh + bb) * zw + e;
+                            if sw == 1 {
+                                col.extend_from_slice(&vol[line..line + ow]);
+                            } else {
+                                col.extend((0..ow).map(|xx| vol[line + xx * sw]));
                             }
                         }
                     }
                 }
             }
-        }
-        if rows_k > kk {
-            col.resize(col.len() + rows, 1.0);
+            col.resize(col.len() + (rows_k - kk) * rows, 1.0); // the bias row
         }
         let col = Tensor::from_vec(col, (bs, rows_k, rows), x.device())?;
         w2.broadcast_matmul(&col)?.reshape((bs, o, n, oh, ow))

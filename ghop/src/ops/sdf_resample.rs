@@ -22,9 +22,8 @@ struct Point {
     d: f64,
     /// d(d)/du (zero on clamped sampling axes).
     grad_u: [f64; 3],
-    /// Lower corner index and upper-corner weight per axis.
-    i0: [usize; 3],
-    t: [f64; 3],
+    /// The 8 trilinear corners: index into the volume and weight.
+    corners: [(usize, f64); 8],
 }
 
 /// Trilinear sample (align_corners, border padding) of `vol` (`n`^3, x-major) at `u`
@@ -49,25 +48,22 @@ fn point(vol: &[f32], n: usize, u: [f64; 3]) -> Point {
         t[a] = pos - f0;
     }
     let i1 = i0.map(|i| (i + 1).min(n - 1));
-    let at = |x: usize, y: usize, z: usize| f64::from(vol[(x * n + y) * n + z]);
-    let c = |dx: usize, dy: usize, dz: usize| {
-        at([i0[0], i1[0]][dx], [i0[1], i1[1]][dy], [i0[2], i1[2]][dz])
-    };
     let w = |a: usize, k: usize| if k == 0 { 1.0 - t[a] } else { t[a] };
+    let mut corners = [(0usize, 0f64); 8];
     let mut value = 0.0;
     let mut dt = [0f64; 3];
-    for dx in 0..2 {
-        for dy in 0..2 {
-            for dz in 0..2 {
-                let v = c(dx, dy, dz);
-                let k = [dx, dy, dz];
-                value += w(0, dx) * w(1, dy) * w(2, dz) * v;
-                for a in 0..3 {
-                    let sign = if k[a] == 0 { -1.0 } else { 1.0 };
-                    let others: f64 = (0..3).filter(|&b| b != a).map(|b| w(b, k[b])).product();
-                    dt[a] += sign * others * v;
-                }
-            }
+    for (j, corner) in corners.iter_mut().enumerate() {
+        let k = [j >> 2, (j >> 1) & 1, j & 1];
+        let idx = [0, 1, 2].map(|a| if k[a] == 0 { i0[a] } else { i1[a] });
+        let flat = (idx[0] * n + idx[1]) * n + idx[2];
+        let v = f64::from(vol[flat]);
+        let weight = w(0, k[0]) * w(1, k[1]) * w(2, k[2]);
+        *corner = (flat, weight);
+        value += weight * v;
+        for a in 0..3 {
+            let sign = if k[a] == 0 { -1.0 } else { 1.0 };
+            let others: f64 = (0..3).filter(|&b| b != a).map(|b| w(b, k[b])).product();
+            dt[a] += sign * others * v;
         }
     }
     // Box distance with the composed version's epsilon (keeps sqrt's gradient finite).
@@ -78,8 +74,7 @@ fn point(vol: &[f32], n: usize, u: [f64; 3]) -> Point {
     Point {
         d: value + r - eps.sqrt(),
         grad_u,
-        i0,
-        t,
+        corners,
     }
 }
 
@@ -208,19 +203,8 @@ impl CustomOp2 for SdfToN {
                     row[3] += gu;
                 }
                 if want_sdf {
-                    let i1 = pt.i0.map(|i| (i + 1).min(n - 1));
-                    for dx in 0..2 {
-                        for dy in 0..2 {
-                            for dz in 0..2 {
-                                let k = [dx, dy, dz];
-                                let idx =
-                                    [0, 1, 2].map(|a| if k[a] == 0 { pt.i0[a] } else { i1[a] });
-                                let w: f64 = (0..3)
-                                    .map(|a| if k[a] == 0 { 1.0 - pt.t[a] } else { pt.t[a] })
-                                    .product();
-                                g_sdf[bi * n3 + (idx[0] * n + idx[1]) * n + idx[2]] += gv * sc * w;
-                            }
-                        }
+                    for (flat, w) in pt.corners {
+                        g_sdf[bi * n3 + flat] += gv * sc * w;
                     }
                 }
             });
