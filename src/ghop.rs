@@ -195,14 +195,15 @@ fn dataset(a: DatasetArgs) -> Result<i32> {
         let bar = indicatif::ProgressBar::hidden();
         bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
         bar.set_length(recs.len() as u64);
-        parts.push(ghop::dataset::build(
-            &cfg,
-            &prior,
-            &recs,
-            &objects,
-            |k, _| bar.set_position(k as u64),
-        )?);
+        let (part, left_out) = ghop::dataset::build(&cfg, &prior, &recs, &objects, |k, _| {
+            bar.set_position(k as u64)
+        })?;
         bar.finish_and_clear();
+        for (id, why) in &left_out {
+            eprintln!("warning: {}: grasp `{id}` left out: {why}", g.display());
+        }
+        kept -= left_out.len();
+        parts.push(part);
     }
     let set = ghop::dataset::concat(parts)?;
     if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -210,7 +211,7 @@ fn dataset(a: DatasetArgs) -> Result<i32> {
     }
     ghop::dataset::save(&set, &cfg, &a.out)?;
     eprintln!(
-        "{} grids from {kept} of {total} grasps (kept: scored ok, in contact, max depth <= {} cm, held) in {}",
+        "{} grids from {kept} of {total} grasps (kept: scored ok, in contact, max depth <= {} cm, held; and usable: right hands, objects in the set) in {}",
         set.prompts.len(),
         a.max_depth_cm,
         a.out.display()

@@ -9,7 +9,7 @@ use clap::Args;
 #[derive(Args)]
 pub struct ImportArgs {
     /// Source layout (`graspbench methods` lists them): grasptta, gf, ghop-official,
-    /// ho3d, obman.
+    /// ho3d, obman, oakink, grab, dexycb.
     #[arg(long = "from")]
     from: String,
     /// The file or folder the other code wrote.

@@ -3,213 +3,14 @@
 //! Python 3's pickle (protocol 4) write dicts of numpy arrays, with the keys the real
 //! files have. Frames are checked against the sources' own formulas, computed here.
 
-use std::path::Path;
+mod common;
 
-use baselines::adapters::{adapter, ImportOptions};
-
-/// The Python values the files are made of.
-enum Py {
-    Str(&'static str),
-    Int(i64),
-    Float(f64),
-    None,
-    /// A numpy array: dtype (`f4`, `f8`), shape, values (C order).
-    Arr(&'static str, Vec<u64>, Vec<f64>),
-    /// A numpy float64 scalar (`np.float64`).
-    Scalar(f64),
-}
-
-/// A pickler: `proto` 2 writes as Python 2 (str = SHORT_BINSTRING/BINSTRING, GLOBAL,
-/// BINPUT), 4 as Python 3 (BINUNICODE, BINBYTES, STACK_GLOBAL, MEMOIZE).
-struct Pickler {
-    out: Vec<u8>,
-    proto: u8,
-    memo: u32,
-}
-
-impl Pickler {
-    fn new(proto: u8) -> Pickler {
-        Pickler {
-            out: vec![0x80, proto],
-            proto,
-            memo: 0,
-        }
-    }
-
-    fn put(&mut self) {
-        if self.proto >= 4 {
-            self.out.push(0x94);
-        } else {
-            self.out.extend([b'q', self.memo as u8]);
-        }
-        self.memo += 1;
-    }
-
-    fn text(&mut self, s: &str) {
-        if self.proto >= 4 {
-            self.out.push(0x8c);
-            self.out.push(s.len() as u8);
-        } else {
-            self.out.extend([b'U', s.len() as u8]);
-        }
-        self.out.extend(s.as_bytes());
-        self.put();
-    }
-
-    fn raw(&mut self, b: &[u8]) {
-        if self.proto >= 3 {
-            self.out.push(b'B');
-        } else {
-            self.out.push(b'T');
-        }
-        self.out.extend((b.len() as u32).to_le_bytes());
-        self.out.extend(b);
-        self.put();
-    }
-
-    fn global(&mut self, module: &str, name: &str) {
-        if self.proto >= 4 {
-            self.text(module);
-            self.text(name);
-            self.out.push(0x93);
-        } else {
-            self.out.push(b'c');
-            self.out.extend(format!("{module}\n{name}\n").bytes());
-        }
-        self.put();
-    }
-
-    fn int(&mut self, i: i64) {
-        if (0..256).contains(&i) {
-            self.out.extend([b'K', i as u8]);
-        } else {
-            self.out.push(b'J');
-            self.out.extend((i as i32).to_le_bytes());
-        }
-    }
-
-    fn dtype(&mut self, descr: &str) {
-        self.global("numpy", "dtype");
-        self.text(descr);
-        self.out.extend([0x89, 0x88, 0x87]); // False, True, TUPLE3
-        self.put();
-        self.out.push(b'R');
-        self.put();
-        self.out.push(b'(');
-        self.int(3);
-        self.text("<");
-        self.out.extend([b'N', b'N', b'N']);
-        self.int(-1);
-        self.int(-1);
-        self.int(0);
-        self.out.push(b't');
-        self.put();
-        self.out.push(b'b');
-    }
-
-    fn value(&mut self, v: &Py) {
-        match v {
-            Py::Str(s) => self.text(s),
-            Py::Int(i) => self.int(*i),
-            Py::Float(x) => {
-                self.out.push(b'G');
-                self.out.extend(x.to_be_bytes());
-            }
-            Py::None => self.out.push(b'N'),
-            Py::Arr(descr, shape, values) => {
-                self.global("numpy.core.multiarray", "_reconstruct");
-                self.global("numpy", "ndarray");
-                self.int(0);
-                self.out.push(0x85); // TUPLE1
-                self.put();
-                if self.proto >= 3 {
-                    self.out.extend([b'C', 1, b'b']);
-                    self.put();
-                } else {
-                    self.text("b");
-                }
-                self.out.push(0x87);
-                self.put();
-                self.out.push(b'R');
-                self.put();
-                self.out.push(b'(');
-                self.int(1);
-                self.out.push(b'(');
-                shape.iter().for_each(|&d| self.int(d as i64));
-                self.out.push(b't');
-                self.put();
-                self.dtype(descr);
-                self.out.push(0x89);
-                let data: Vec<u8> = values
-                    .iter()
-                    .flat_map(|&x| match *descr {
-                        "f4" => (x as f32).to_le_bytes().to_vec(),
-                        _ => x.to_le_bytes().to_vec(),
-                    })
-                    .collect();
-                self.raw(&data);
-                self.out.push(b't');
-                self.put();
-                self.out.push(b'b');
-            }
-            Py::Scalar(x) => {
-                self.global("numpy.core.multiarray", "scalar");
-                self.dtype("f8");
-                self.raw(&x.to_le_bytes());
-                self.out.push(0x86);
-                self.put();
-                self.out.push(b'R');
-                self.put();
-            }
-        }
-    }
-
-    fn dict(mut self, entries: &[(&str, Py)]) -> Vec<u8> {
-        self.out.push(b'}');
-        self.put();
-        self.out.push(b'(');
-        for (k, v) in entries {
-            self.text(k);
-            self.value(v);
-        }
-        self.out.extend([b'u', b'.']);
-        self.out
-    }
-}
+use baselines::adapters::adapter;
+use common::pickle::{Pickler, Py};
+use common::{mat_vec, opts, rodrigues, write};
 
 fn arr(values: &[f64]) -> Py {
-    Py::Arr("f8", vec![values.len() as u64], values.to_vec())
-}
-
-fn write(path: &Path, bytes: &[u8]) {
-    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-    std::fs::write(path, bytes).unwrap();
-}
-
-fn opts(dir: &Path) -> ImportOptions {
-    ImportOptions {
-        method: None,
-        out_dir: dir.to_path_buf(),
-    }
-}
-
-/// Rodrigues' formula, written out: R = I + sin(t) K + (1 - cos(t)) K^2.
-fn rodrigues(r: [f64; 3]) -> [[f64; 3]; 3] {
-    let t = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
-    let k = [r[0] / t, r[1] / t, r[2] / t];
-    let kx = [[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]];
-    let mut m = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in 0..3 {
-            let k2: f64 = (0..3).map(|l| kx[i][l] * kx[l][j]).sum();
-            m[i][j] = (i == j) as u8 as f64 + t.sin() * kx[i][j] + (1.0 - t.cos()) * k2;
-        }
-    }
-    m
-}
-
-fn mul(a: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
-    [0, 1, 2].map(|i| a[i][0] * v[0] + a[i][1] * v[1] + a[i][2] * v[2])
+    Py::vec("f8", values)
 }
 
 fn close(a: [f64; 3], b: [f64; 3], tol: f64) -> bool {
@@ -278,7 +79,7 @@ fn ho3d_frames_records_and_skips() {
         assert_eq!(h.betas.as_deref(), Some(&[0.1; 10][..]));
         // vis_HO3D.py: v @ cv2.Rodrigues(objRot)[0].T + objTrans.
         let v = [0.03, -0.07, 0.11];
-        let want = mul(&rodrigues([0.3, -1.2, 0.5]), v);
+        let want = mat_vec(&rodrigues(&[0.3, -1.2, 0.5]), v);
         let want = [want[0] + 0.05, want[1] + 0.01, want[2] - 0.55];
         let pose = rec.pose().unwrap();
         assert!(
@@ -307,7 +108,7 @@ fn ho3d_frames_records_and_skips() {
 
 /// A rigid transform times diag(s): ObMan's `affine_transform`.
 fn obman_affine(s: f64) -> ([[f64; 3]; 3], [f64; 3], Vec<f64>) {
-    let r = rodrigues([0.4, 0.9, -0.2]);
+    let r = rodrigues(&[0.4, 0.9, -0.2]);
     let t = [0.01, 0.05, 0.6];
     let mut a = vec![];
     for i in 0..3 {
@@ -410,12 +211,12 @@ fn obman_frames_follow_its_loader() {
         "{root_rec:?} vs {root_src:?}"
     );
     let g = h.global_orient.as_ref().unwrap();
-    let rg_rec = rodrigues([g[0], g[1], g[2]]);
-    let rg_src = rodrigues([-0.06, -0.04, -0.02]);
+    let rg_rec = rodrigues(g);
+    let rg_src = rodrigues(&[-0.06, -0.04, -0.02]);
     let cam = [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]];
     for (j, _) in rg_src.iter().enumerate() {
         let col = [rg_src[0][j], rg_src[1][j], rg_src[2][j]];
-        let want = mul(&cam, mul(&r, col));
+        let want = mat_vec(&cam, mat_vec(&r, col));
         let have = [rg_rec[0][j], rg_rec[1][j], rg_rec[2][j]];
         assert!(close(have, want, 1e-6), "{have:?} vs {want:?}");
     }

@@ -1,21 +1,24 @@
 //! The `grasptta` and `gf` adapters on files made in the layouts the original code
 //! writes (GraspTTA's `gen_diverse_grasp_ho3d.py` JSON, Grasping Field's PLY meshes).
 
+mod common;
+
 use std::path::Path;
 
 use baselines::adapters::gf::GraspingField;
-use baselines::adapters::grasptta::{axis_angle, GraspTta, ManoPca, CAM_EXTR};
+use std::sync::Arc;
+
+use baselines::adapters::grasptta::{GraspTta, CAM_EXTR};
+use baselines::adapters::mano::{axis_angle, pca_to_axis_angle};
 use baselines::adapters::{adapter, adapters, Adapter, ImportOptions};
+use common::mano_fixture;
+use common::{mat_vec, max_diff, octahedron, opts, write, M3};
 use harness::hand::kinematics::pose_rig;
 use harness::hand::mano::Side;
+use harness::hand::skinned::SkinnedHand;
 use harness::mesh::Vec3;
 use harness::pose::Pose;
 use serde_json::{json, Value};
-
-/// The harness's MANO-structured random model and its numpy-style `.npz` writer.
-#[allow(dead_code)]
-#[path = "../../harness/tests/common/mano_fixture.rs"]
-mod mano_fixture;
 
 // ---------------------------------------------------------------- helpers
 
@@ -32,27 +35,13 @@ impl Rng {
     }
 }
 
-type M3 = [[f64; 3]; 3];
-
 fn matmul(a: &M3, b: &M3) -> M3 {
     std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
 }
 
-fn mat_vec(a: &M3, v: Vec3) -> Vec3 {
-    std::array::from_fn(|i| (0..3).map(|k| a[i][k] * v[k]).sum())
-}
-
-fn max_diff(a: &[Vec3], b: &[Vec3]) -> f64 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .flat_map(|(p, q)| (0..3).map(move |k| (p[k] - q[k]).abs()))
-        .fold(0.0, f64::max)
-}
-
-/// A MANO stand-in: an orthonormal 45x45 "hands_components" and the open hand's root
-/// joint (the open hand's skeleton is MANO's mean-shape rest skeleton).
-fn test_mano() -> ManoPca {
+/// A MANO stand-in: the open hand (its skeleton is MANO's mean-shape rest skeleton)
+/// with an orthonormal 45x45 "hands_components".
+fn test_mano() -> Arc<SkinnedHand> {
     let mut rng = Rng(7);
     let mut rows: Vec<[f64; 45]> = Vec::new();
     while rows.len() < 45 {
@@ -66,12 +55,10 @@ fn test_mano() -> ManoPca {
         let n = v.iter().map(|a| a * a).sum::<f64>().sqrt();
         rows.push(v.map(|a| a / n));
     }
-    let rig = &harness::hand::open::hand(Side::Right).rig;
-    let j0 = pose_rig(rig, &[0.0; 48], &[0.0; 10], [0.0; 3]).joints[0];
-    ManoPca {
-        components: rows,
-        root_joint: j0,
-    }
+    Arc::new(SkinnedHand {
+        pca_components: Some(rows.into()),
+        ..harness::hand::open::hand(Side::Right).clone()
+    })
 }
 
 /// One grasp as `gen_diverse_grasp_ho3d.py` draws and stores it.
@@ -130,13 +117,6 @@ fn tta_json(grasps: &[TtaGrasp]) -> Value {
 
 fn write_json(dir: &Path, name: &str, v: &Value) {
     std::fs::write(dir.join(name), serde_json::to_string(v).unwrap()).unwrap();
-}
-
-fn opts(out_dir: &Path) -> ImportOptions {
-    ImportOptions {
-        method: None,
-        out_dir: out_dir.to_path_buf(),
-    }
 }
 
 /// The open hand posed by a full 48-value pose (the fork's `lbs` with zero betas).
@@ -214,7 +194,7 @@ fn grasptta_hand_lands_where_the_script_puts_it() {
         // The fork: hand_pose = c @ hands_components, + zero mean, lbs with zero betas,
         // + transl; then the evaluation's F v.
         let mut pose48 = p[10..13].to_vec();
-        pose48.extend(mano.to_axis_angle(&p[13..58]));
+        pose48.extend(pca_to_axis_angle(&mano, &p[13..58]).unwrap());
         let script: Vec<Vec3> = hand_verts(&pose48, &p[58..61])
             .into_iter()
             .map(|v| mat_vec(&CAM_EXTR, v))
@@ -387,14 +367,17 @@ fn grasptta_needs_manos_components() {
         "obj_id_6.json",
         &tta_json(&[draw_grasp(&mut rng)]),
     );
-    // A MANO folder with only the .pkl: the error says what to do.
+    // A MANO model without `hands_components`: the error says which array is missing.
     let mano = tempfile::tempdir().unwrap();
-    std::fs::write(mano.path().join("MANO_RIGHT.pkl"), b"not read").unwrap();
-    let err = ManoPca::load(mano.path()).unwrap_err().to_string();
-    assert!(
-        err.contains("MANO_RIGHT.npz") && err.contains("hands_components"),
-        "{err}"
-    );
+    let mut arrays = mano_fixture::random_model(3);
+    arrays.remove("hands_components");
+    mano_fixture::write_npz(&mano.path().join("MANO_RIGHT.npz"), &arrays);
+    let model = harness::hand::mano::load(mano.path(), Side::Right).unwrap();
+    let err = GraspTta::with_mano(Arc::new(model))
+        .import(&dir.path().join("obj_id_6.json"), &opts(dir.path()))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("hands_components"), "{err}");
     if std::env::var_os("GRASPBENCH_MANO_DIR").is_none() {
         let err = GraspTta::default()
             .import(dir.path(), &opts(dir.path()))
@@ -418,20 +401,20 @@ fn grasptta_with_a_mano_npz_scores_the_scripts_hand() {
         &arrays,
         &["hands_components"],
     );
-    let pca = ManoPca::load(mano_dir.path()).unwrap();
+    let model = harness::hand::mano::load(mano_dir.path(), Side::Right).unwrap();
     let (_, c) = &arrays["hands_components"];
+    let read = model.pca_components.as_deref().unwrap();
     for i in 0..45 {
         for j in 0..45 {
-            assert_eq!(pca.components[i][j], c[i * 45 + j], "component {i}, {j}");
+            assert_eq!(read[i][j], c[i * 45 + j], "component {i}, {j}");
         }
     }
-    let model = harness::hand::mano::load(mano_dir.path(), Side::Right).unwrap();
 
     let dir = tempfile::tempdir().unwrap();
     let mut rng = Rng(12);
     let grasps: Vec<TtaGrasp> = (0..3).map(|_| draw_grasp(&mut rng)).collect();
     write_json(dir.path(), "obj_id_35.json", &tta_json(&grasps));
-    let got = GraspTta::with_mano(pca.clone())
+    let got = GraspTta::with_mano(Arc::new(model.clone()))
         .import(dir.path(), &opts(dir.path()))
         .unwrap();
     assert_eq!(got.records.len(), 3);
@@ -476,29 +459,6 @@ fn axis_angle_inverts_rodrigues_near_pi() {
 
 // ---------------------------------------------------------------- Grasping Field
 
-/// A small closed hand-sized mesh (an octahedron, ~8 cm across) at `c`, in metres.
-fn blob(c: Vec3, size: f64) -> (Vec<Vec3>, Vec<[u32; 3]>) {
-    let v = vec![
-        [c[0] + size, c[1], c[2]],
-        [c[0] - size, c[1], c[2]],
-        [c[0], c[1] + size, c[2]],
-        [c[0], c[1] - size, c[2]],
-        [c[0], c[1], c[2] + size],
-        [c[0], c[1], c[2] - size],
-    ];
-    let f = vec![
-        [0, 2, 4],
-        [2, 1, 4],
-        [1, 3, 4],
-        [3, 0, 4],
-        [2, 0, 5],
-        [1, 2, 5],
-        [3, 1, 5],
-        [0, 3, 5],
-    ];
-    (v, f)
-}
-
 /// As trimesh's `export` writes PLY (pcl2mano.py L295): binary little-endian, float32
 /// vertices, uchar-count int32 faces.
 fn write_trimesh_ply(path: &Path, v: &[Vec3], f: &[[u32; 3]]) {
@@ -519,8 +479,7 @@ fn write_trimesh_ply(path: &Path, v: &[Vec3], f: &[[u32; 3]]) {
             out.extend((*i as i32).to_le_bytes());
         }
     }
-    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-    std::fs::write(path, out).unwrap();
+    write(path, &out);
 }
 
 /// As `customized_export_ply` writes the raw hand (utils/customized_export_ply.py):
@@ -540,8 +499,7 @@ fn write_gf_ascii_ply(path: &Path, v: &[Vec3], f: &[[u32; 3]]) {
     for t in f {
         s.push_str(&format!("3 {} {} {}\n", t[0], t[1], t[2]));
     }
-    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-    std::fs::write(path, s).unwrap();
+    write(path, s.as_bytes());
 }
 
 #[test]
@@ -565,7 +523,7 @@ fn gf_sample_grasp_output_with_default_inputs() {
     let mut written = Vec::new();
     for stem in ["box", "power_drill"] {
         for i in 0..5 {
-            let (v, f) = blob([0.05 * i as f64, 0.02, -0.01], 0.04);
+            let (v, f) = octahedron([0.05 * i as f64, 0.02, -0.01], 0.04);
             write_trimesh_ply(
                 &out.join("mano").join(format!("{stem}_{i}_hand_mano.ply")),
                 &v,
@@ -617,7 +575,7 @@ fn gf_sample_grasp_output_with_default_inputs() {
 fn gf_without_inputs_names_objects_by_stem_and_falls_back_to_raw_meshes() {
     let root = tempfile::tempdir().unwrap();
     let out = root.path().join("out");
-    let (v, f) = blob([0.0, 0.0, 0.0], 0.05);
+    let (v, f) = octahedron([0.0, 0.0, 0.0], 0.05);
     write_trimesh_ply(&out.join("mano/bottle_2_0_hand_mano.ply"), &v, &f);
     // No fitted MANO for sample 1 (run without --label): the raw hand is read.
     write_gf_ascii_ply(&out.join("meshes/bottle_2_1_hand.ply"), &v, &f);
@@ -669,9 +627,9 @@ fn gf_without_inputs_names_objects_by_stem_and_falls_back_to_raw_meshes() {
 fn gf_image_task_lists_its_own_object() {
     let root = tempfile::tempdir().unwrap();
     let out = root.path().join("reconstruction_obman");
-    let (v, f) = blob([0.0, 0.0, 0.0], 0.05);
+    let (v, f) = octahedron([0.0, 0.0, 0.0], 0.05);
     write_trimesh_ply(&out.join("mano/00007658_hand_mano.ply"), &v, &f);
-    let (ov, of) = blob([0.05, 0.0, 0.0], 0.03);
+    let (ov, of) = octahedron([0.05, 0.0, 0.0], 0.03);
     write_trimesh_ply(&out.join("meshes/00007658_obj.ply"), &ov, &of);
     let got = GraspingField::default().import(&out, &opts(&out)).unwrap();
     assert_eq!(got.records.len(), 1);
@@ -691,7 +649,7 @@ fn gf_image_task_lists_its_own_object() {
 fn gf_bad_meshes_are_skipped_and_named() {
     let root = tempfile::tempdir().unwrap();
     let out = root.path().join("output");
-    let (v, f) = blob([0.0, 0.0, 0.0], 0.05);
+    let (v, f) = octahedron([0.0, 0.0, 0.0], 0.05);
     write_trimesh_ply(&out.join("mano/box_0_hand_mano.ply"), &v, &f);
     // Truncated binary PLY.
     write_trimesh_ply(&out.join("mano/box_1_hand_mano.ply"), &v, &f);

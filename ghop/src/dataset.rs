@@ -35,8 +35,8 @@ pub struct GridSet {
 ///
 /// `open` hands are read as they are. `mano` hands (what the dataset adapters write) are
 /// read onto the open hand's skeleton, which is MANO's mean-shape rest skeleton: exact
-/// for betas 0 (other betas are ignored), and only with `flat_hand_mean: true`, since
-/// MANO's own mean pose is in the licensed file.
+/// for betas 0 (other betas and a `v_template` are ignored), and only with
+/// `flat_hand_mean: true`, since MANO's own mean pose is in the licensed file.
 pub fn record_pose(rec: &GraspRecord, prior: &Prior) -> Result<(Tensor, Tensor)> {
     let h = &rec.hand;
     let side = h.side.as_deref().unwrap_or("right");
@@ -101,35 +101,50 @@ pub fn record_pose(rec: &GraspRecord, prior: &Prior) -> Result<(Tensor, Tensor)>
     ))
 }
 
-/// Grids of `records` (each object's SDF computed once), in record order. A record
-/// whose object is not in `objects` or whose hand cannot be used is an error naming it.
+/// Grids of `records` (each object's SDF computed once), in record order, and the
+/// records left out with why (an object not in `objects` or whose mesh cannot be read,
+/// a hand the prior cannot take, e.g. a left one): a bad record never stops the others.
 pub fn build(
     cfg: &GhopConfig,
     prior: &Prior,
     records: &[GraspRecord],
     objects: &ObjectSet,
     mut progress: impl FnMut(usize, usize),
-) -> Result<GridSet> {
+) -> Result<(GridSet, Vec<(String, String)>)> {
     let first: FirstStage = prior.first_stage();
-    let mut sdfs: HashMap<String, (Tensor, Normalisation)> = HashMap::new();
-    let mut grids = Vec::with_capacity(records.len());
-    let mut prompts = Vec::with_capacity(records.len());
+    let mut sdfs: HashMap<String, std::result::Result<(Tensor, Normalisation), String>> =
+        HashMap::new();
+    let (mut grids, mut prompts, mut ids) = (Vec::new(), Vec::new(), Vec::new());
+    let mut skipped = Vec::new();
     for (k, rec) in records.iter().enumerate() {
-        let spec = objects.get(&rec.object).with_context(|| {
-            format!(
-                "grasp `{}`: object `{}` is not in the object set",
-                rec.id, rec.object
-            )
-        })?;
-        if !sdfs.contains_key(&spec.id) {
-            let mesh = spec.load()?;
-            sdfs.insert(
-                spec.id.clone(),
-                object_sdf_tensor(&mesh, SDF_RES, &prior.device)?,
-            );
-        }
-        let (sdf_u, norm) = &sdfs[&spec.id];
-        let (m, art) = record_pose(rec, prior)?;
+        progress(k + 1, records.len());
+        let Some(spec) = objects.get(&rec.object) else {
+            skipped.push((
+                rec.id.clone(),
+                format!("object `{}` is not in the object set", rec.object),
+            ));
+            continue;
+        };
+        let sdf = sdfs.entry(spec.id.clone()).or_insert_with(|| {
+            spec.load()
+                .map_err(anyhow::Error::from)
+                .and_then(|mesh| object_sdf_tensor(&mesh, SDF_RES, &prior.device))
+                .map_err(|e| format!("object `{}`: {e:#}", spec.id))
+        });
+        let (sdf_u, norm) = match sdf {
+            Ok(s) => (&s.0, &s.1),
+            Err(why) => {
+                skipped.push((rec.id.clone(), why.clone()));
+                continue;
+            }
+        };
+        let (m, art) = match record_pose(rec, prior) {
+            Ok(pose) => pose,
+            Err(e) => {
+                skipped.push((rec.id.clone(), format!("{e:#}")));
+                continue;
+            }
+        };
         grids.push(interaction::build(
             cfg,
             &first,
@@ -140,16 +155,23 @@ pub fn build(
             &art,
         )?);
         prompts.push(crate::text::prompt(&spec.category, false).map_err(anyhow::Error::msg)?);
-        progress(k + 1, records.len());
+        ids.push(rec.id.clone());
     }
     if grids.is_empty() {
-        bail!("no grasps to make training grids from");
+        let first = skipped.first().map_or(String::new(), |(id, why)| {
+            format!(
+                " (all {} left out; the first, `{id}`: {why})",
+                skipped.len()
+            )
+        });
+        bail!("no grasps to make training grids from{first}");
     }
-    Ok(GridSet {
+    let set = GridSet {
         x: Tensor::cat(&grids, 0)?,
         prompts,
-        ids: records.iter().map(|r| r.id.clone()).collect(),
-    })
+        ids,
+    };
+    Ok((set, skipped))
 }
 
 /// One set of several, in order.

@@ -321,3 +321,34 @@ fn ranking_puts_a_penetrating_grasp_below_good_ones() {
         "good {good:?} vs penetrating {bad}"
     );
 }
+
+#[test]
+fn dataset_grids_leave_out_records_they_cannot_use() {
+    let p = prior();
+    let objects = harness::objects::ObjectSet::open("builtin:primitives").unwrap();
+    let mut good = heuristic_grasp(&sphere(), 2);
+    good.object = "primitives/sphere".into();
+    let mut left = good.clone();
+    left.id = "left".into();
+    left.hand.side = Some("left".into());
+    let mut elsewhere = good.clone();
+    elsewhere.id = "elsewhere".into();
+    elsewhere.object = "ycb/025_mug".into();
+    let records = [left, good.clone(), elsewhere];
+    let (set, skipped) = ghop::dataset::build(&p.cfg, p, &records, &objects, |_, _| {}).unwrap();
+    assert_eq!(set.ids, [good.id.clone()]);
+    assert_eq!(set.x.dims()[0], 1);
+    let ids: Vec<&str> = skipped.iter().map(|(id, _)| id.as_str()).collect();
+    assert_eq!(ids, ["left", "elsewhere"]);
+    assert!(skipped[0].1.contains("right"), "{}", skipped[0].1);
+    assert!(skipped[1].1.contains("ycb/025_mug"), "{}", skipped[1].1);
+    // Nothing usable: an error that says why.
+    let Err(err) = ghop::dataset::build(&p.cfg, p, &records[..1], &objects, |_, _| {}) else {
+        panic!("a left hand alone made grids");
+    };
+    let err = err.to_string();
+    assert!(
+        err.contains("all 1 left out") && err.contains("`left`"),
+        "{err}"
+    );
+}

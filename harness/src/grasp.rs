@@ -52,6 +52,11 @@ pub struct HandSpec {
     /// For `mesh`: an OBJ/PLY/STL file, relative to the grasp file's folder.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub path: Option<String>,
+    /// For `mano`: a subject's own rest template (a mesh file of MANO's 778 vertices in
+    /// MANO's order, metres, relative to the grasp file's folder) used in place of
+    /// MANO's `v_template`, as GRAB's per-subject hands are; joints are regressed from it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub v_template: Option<String>,
 }
 
 /// `object_pose`: a rotation (3x3 matrix, `quat_wxyz` or `axis_angle`) and a translation.

@@ -200,6 +200,83 @@ fn betas_shift_the_vertices_by_the_shape_blend_shapes() {
     assert!(err.contains("betas has 11 values"), "{err}");
 }
 
+/// An ASCII PLY of `v` (doubles) with a fan of faces, as a template file.
+fn write_template(path: &Path, v: &[[f64; 3]]) {
+    let faces = v.len() - 2;
+    let mut s = format!(
+        "ply\nformat ascii 1.0\nelement vertex {}\nproperty double x\nproperty double y\nproperty double z\nelement face {faces}\nproperty list uchar int vertex_indices\nend_header\n",
+        v.len()
+    );
+    for p in v {
+        s += &format!("{:e} {:e} {:e}\n", p[0], p[1], p[2]);
+    }
+    for i in 0..faces {
+        s += &format!("3 {} {} {}\n", i, i + 1, i + 2);
+    }
+    std::fs::write(path, s).unwrap();
+}
+
+#[test]
+fn a_subject_template_replaces_manos() {
+    // Skinning is translation-equivariant in the rest shape (each joint regressor row
+    // sums to 1): the template moved by d poses to the same hand moved by d, whatever
+    // the pose and betas. The model's own template gives the plain hand.
+    let (dir, right, _) = mano_dir();
+    let template: Vec<[f64; 3]> = (0..V).map(|i| vertex(&right, "v_template", i)).collect();
+    let d = [0.013, -0.021, 0.008];
+    let moved: Vec<[f64; 3]> = template.iter().map(|p| add(*p, d)).collect();
+    write_template(&dir.path().join("own.ply"), &template);
+    write_template(&dir.path().join("moved.ply"), &moved);
+    let mut rng = Rng(77);
+    let mut v = |n: usize, s: f64| -> Vec<f64> { (0..n).map(|_| rng.sym(s)).collect() };
+    let spec = serde_json::json!({"model": "mano", "global_orient": v(3, 1.0),
+        "hand_pose": v(45, 0.7), "betas": v(10, 1.0), "transl": v(3, 0.1)});
+    let with = |file: &str| {
+        let mut s = spec.clone();
+        s["v_template"] = serde_json::json!(file);
+        build(&ctx(dir.path()), s)
+    };
+    let plain = build(&ctx(dir.path()), spec.clone()).unwrap();
+    assert_eq!(with("own.ply").unwrap().vertices, plain.vertices);
+    let shifted = with("moved.ply").unwrap();
+    for (p, q) in shifted.vertices.iter().zip(&plain.vertices) {
+        assert!(
+            (0..3).all(|c| (p[c] - q[c] - d[c]).abs() < 1e-12),
+            "{p:?} vs {q:?}"
+        );
+    }
+    let keypoints = |h: &HandMesh| h.keypoints.clone().unwrap();
+    for (p, q) in keypoints(&shifted).iter().zip(&keypoints(&plain)) {
+        assert!(
+            (0..3).all(|c| (p[c] - q[c] - d[c]).abs() < 1e-12),
+            "joint {p:?} vs {q:?}"
+        );
+    }
+
+    // Wrong files and wrong models say so.
+    write_template(&dir.path().join("short.ply"), &template[..700]);
+    let err = with("short.ply").unwrap_err();
+    assert!(
+        err.contains("short.ply") && err.contains("700 vertices"),
+        "{err}"
+    );
+    assert!(with("absent.ply").unwrap_err().contains("absent.ply"));
+    for model in ["open", "mesh"] {
+        let spec: HandSpec = serde_json::from_value(serde_json::json!({
+            "model": model, "path": "own.ply", "v_template": "own.ply"}))
+        .unwrap();
+        let err = hand_model(model)
+            .unwrap()
+            .build(&spec, &ctx(dir.path()))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("v_template") && err.contains(model),
+            "{model}: {err}"
+        );
+    }
+}
+
 #[test]
 fn pose_inputs_and_the_mean_agree() {
     let (dir, right, _) = mano_dir();

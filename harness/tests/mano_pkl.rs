@@ -317,6 +317,14 @@ fn a_pkl_poses_exactly_as_its_npz() {
         assert_eq!(keypoints(&from_pkl), keypoints(&from_npz), "pose {i}");
         assert_eq!(from_pkl.closed_faces, from_npz.closed_faces);
     }
+    // The PCA components the adapters read, row i = component i, from either file.
+    let a = random_model(11);
+    for dir in [npz.path(), pkl.path()] {
+        let model = harness::hand::mano::load(dir, harness::hand::mano::Side::Right).unwrap();
+        let rows = model.pca_components.as_deref().unwrap();
+        let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+        assert_eq!(flat, a["hands_components"].1, "{}", dir.display());
+    }
 }
 
 #[test]

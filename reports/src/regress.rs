@@ -27,6 +27,12 @@
 //! as a regression (a method that stopped producing results, or a figure that stopped
 //! being computed, must not pass silently). One in the current run only is `new` and
 //! does not.
+//!
+//! Failures: every cell also compares its failure rate ([`FAILED`], the fraction of its
+//! grasps that could not be scored: bad input, an error). A failure is a bug to fix
+//! rather than a draw to average out, so this verdict takes no interval: `worse` when
+//! the rate rises by more than the tolerance (0 unless set: one more failed grasp
+//! fails the check), `better` when it falls by more; the interval is still reported.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
@@ -37,6 +43,15 @@ use harness::summary::{quantile, SplitMix64, BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED
 use serde::Serialize;
 
 use crate::columns::{Better, Column, COLUMNS};
+
+/// The failure rate as a figure: per grasp 1 when it could not be scored, else 0.
+pub const FAILED: Column = Column {
+    key: "failed",
+    label: "failed",
+    unit: "",
+    decimals: 3,
+    better: Better::Lower,
+};
 use crate::load::{figure, Results};
 
 /// Allowed worsening (and required improvement) per figure key.
@@ -84,8 +99,8 @@ impl Tolerance {
                 bail!("{origin}: `{section}` must be a table, e.g. [{section}]");
             };
             for (key, v) in entries {
-                if crate::columns::column(key).is_none() {
-                    let known: Vec<&str> = COLUMNS.iter().map(|c| c.key).collect();
+                if crate::columns::column(key).is_none() && key != FAILED.key {
+                    let known: Vec<&str> = COLUMNS.iter().chain([&FAILED]).map(|c| c.key).collect();
                     bail!(
                         "{origin}: unknown key `{key}` in [{section}] (known figures: {})",
                         known.join(", ")
@@ -181,7 +196,10 @@ pub struct Row {
 
 impl Row {
     pub fn column(&self) -> &'static Column {
-        crate::columns::column(&self.figure).expect("rows hold COLUMNS keys only")
+        match self.figure.as_str() {
+            "failed" => &FAILED,
+            key => crate::columns::column(key).expect("rows hold COLUMNS keys or `failed`"),
+        }
     }
 }
 
@@ -367,13 +385,14 @@ fn check_protocols(baseline: &[Results], current: &[Results]) -> Result<()> {
     Ok(())
 }
 
-/// Per-grasp values of one method and figure (grasps without the figure left out).
+/// Per-grasp values of one method and figure (grasps without the figure left out); for
+/// [`FAILED`], 1 or 0 for every grasp.
 fn values(r: &Results, method: &str, key: &str) -> Vec<f64> {
-    r.grasps
-        .iter()
-        .filter(|g| g.method == method)
-        .filter_map(|g| figure(g, key))
-        .collect()
+    let grasps = r.grasps.iter().filter(|g| g.method == method);
+    if key == FAILED.key {
+        return grasps.map(|g| f64::from(u8::from(!g.is_ok()))).collect();
+    }
+    grasps.filter_map(|g| figure(g, key)).collect()
 }
 
 fn mean(v: &[f64]) -> f64 {
@@ -457,7 +476,7 @@ pub fn compare(baseline: &[Results], current: &[Results], tol: &Tolerance) -> Re
                 }
             }
         }
-        for col in COLUMNS {
+        for col in COLUMNS.iter().chain([&FAILED]) {
             let bv = b.map(|r| values(r, method, col.key)).unwrap_or_default();
             let cv = c.map(|r| values(r, method, col.key)).unwrap_or_default();
             let side = |v: &[f64]| {
@@ -481,7 +500,11 @@ pub fn compare(baseline: &[Results], current: &[Results], tol: &Tolerance) -> Re
                         difference: Some(difference),
                         ci95: Some(ci),
                         tolerance,
-                        verdict: verdict(col.better, difference, ci, tolerance),
+                        verdict: if col.key == FAILED.key {
+                            verdict(col.better, difference, [difference; 2], tolerance)
+                        } else {
+                            verdict(col.better, difference, ci, tolerance)
+                        },
                         method_absent: false,
                     }
                 }
@@ -561,8 +584,9 @@ pub fn markdown(v: &Verdicts) -> String {
         out,
         "Difference = current − baseline with a 95% percentile-bootstrap interval \
          ({BOOTSTRAP_RESAMPLES} resamples of each side, seed {BOOTSTRAP_SEED:#x}). \
-         worse/better = the whole interval beyond zero and the change beyond the tolerance; \
-         missing (in the baseline, not in the current run) fails.\n"
+         worse/better = the whole interval beyond zero and the change beyond the tolerance \
+         (for `failed`, the rate of grasps that could not be scored: the change beyond the \
+         tolerance); missing (in the baseline, not in the current run) fails.\n"
     );
     if v.groups.is_empty() {
         out.push_str("Nothing to compare.\n");

@@ -156,7 +156,8 @@ fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
 
-/// Figures these folders have: contact_2mm and score are absent (none set).
+/// Figures these folders have: contact_2mm and score are absent (none set); `failed`
+/// (the failure rate) every cell has.
 const FIGS: &[&str] = &[
     "max_depth_cm",
     "mean_depth_cm",
@@ -165,6 +166,7 @@ const FIGS: &[&str] = &[
     "contact_area_frac",
     "displacement_cm",
     "sim_success",
+    "failed",
 ];
 
 #[test]
@@ -187,7 +189,7 @@ fn identical_inputs_are_all_same() {
     let md = markdown(&v);
     assert!(md.lines().next().unwrap().contains("PASS"), "{md}");
     assert!(
-        md.contains("0 worse, 0 missing, 0 better, 14 same, 0 new"),
+        md.contains("0 worse, 0 missing, 0 better, 16 same, 0 new"),
         "{md}"
     );
 }
@@ -219,6 +221,44 @@ fn planted_regression_is_worse() {
     assert!(md.contains("+0.500 ["), "{md}");
     assert!(md.contains("✗ worse"), "{md}");
     assert!(md.contains("graspbench 0.1.0") || md.contains(harness::VERSION));
+}
+
+#[test]
+fn one_more_failed_grasp_is_worse() {
+    // A grasp that could not be scored is a bug, not noise: one of 12 failing where none
+    // did fails the check (rate 0 -> 1/12), though the interval of a 0/1 sample that
+    // small would not; the same rate again is `same`, a lower one `better`.
+    let tmp = tempfile::tempdir().unwrap();
+    let base = two_methods(0.0);
+    let b = folder(&tmp.path().join("old"), "strict", &base);
+    let mut c = folder(&tmp.path().join("new"), "strict", &base);
+    let g = c.grasps.iter_mut().find(|g| g.method == "beta").unwrap();
+    g.status = "error: hand.hand_pose has 44 values".into();
+    g.figures = None;
+    let v = compare(
+        std::slice::from_ref(&b),
+        std::slice::from_ref(&c),
+        &Tolerance::default(),
+    )
+    .unwrap();
+    let r = row(&v, "beta", "failed");
+    assert_eq!(r.verdict, Verdict::Worse);
+    assert!((r.difference.unwrap() - 1.0 / 12.0).abs() < 1e-12);
+    assert_eq!(row(&v, "alpha", "failed").verdict, Verdict::Same);
+    assert!(v.regressed());
+    assert!(junit(&v).contains("failed worse: +0.083"), "{}", junit(&v));
+    let tol = Tolerance::parse("[tolerance]\nfailed = 0.1\n", "t.toml").unwrap();
+    assert_eq!(
+        row(
+            &compare(std::slice::from_ref(&b), std::slice::from_ref(&c), &tol).unwrap(),
+            "beta",
+            "failed"
+        )
+        .verdict,
+        Verdict::Same
+    );
+    let v = compare(&[c], &[b], &Tolerance::default()).unwrap();
+    assert_eq!(row(&v, "beta", "failed").verdict, Verdict::Better);
 }
 
 #[test]

@@ -41,13 +41,13 @@
 //!   ids equal to the stems (or [`GraspingField::with_inputs`] names the folder and split).
 
 use std::collections::BTreeMap;
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 
 use harness::grasp::{GraspRecord, HandSpec, GRASP_SCHEMA};
 use harness::{Error, Result};
 use serde_json::json;
 
-use super::{Adapter, ImportOptions, Imported, ImportedObject};
+use super::{relative, Adapter, ImportOptions, Imported, ImportedObject};
 
 /// A hand mesh larger than this (bounding-box diagonal, in file units) is not in metres.
 const MAX_HAND_DIAGONAL_M: f64 = 1.0;
@@ -244,30 +244,4 @@ fn read_split(dir: &Path, split: &Path) -> Result<BTreeMap<String, PathBuf>> {
         }
     }
     Ok(out)
-}
-
-/// `path` relative to `base` (both made absolute), with `..` where needed.
-pub(crate) fn relative(path: &Path, base: &Path) -> String {
-    let abs = |p: &Path| {
-        std::fs::canonicalize(p).unwrap_or_else(|_| {
-            std::env::current_dir()
-                .map(|d| d.join(p))
-                .unwrap_or_else(|_| p.to_path_buf())
-        })
-    };
-    let (p, b) = (abs(path), abs(base));
-    let pc: Vec<Component> = p.components().collect();
-    let bc: Vec<Component> = b.components().collect();
-    let common = pc.iter().zip(&bc).take_while(|(a, b)| a == b).count();
-    if common == 0 {
-        return p.display().to_string();
-    }
-    let mut rel = PathBuf::new();
-    for _ in common..bc.len() {
-        rel.push("..");
-    }
-    for c in &pc[common..] {
-        rel.push(c.as_os_str());
-    }
-    rel.display().to_string()
 }

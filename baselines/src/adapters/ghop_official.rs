@@ -18,14 +18,14 @@
 //! are in the object's frame), `score` from the metric list (else `_para.pkl`'s
 //! `loss`), and `hA`, `nTu`, `loss` in `meta` when `_para.pkl` is readable.
 
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 
 use harness::grasp::{GraspRecord, HandSpec, GRASP_SCHEMA};
 use harness::io::pickle::{self, PyValue};
 use harness::{Error, Result};
 use serde_json::json;
 
-use super::{Adapter, ImportOptions, Imported, ImportedObject};
+use super::{relative, Adapter, ImportOptions, Imported, ImportedObject};
 
 #[derive(Clone, Copy, Debug, Default)]
 pub struct GhopOfficial;
@@ -118,7 +118,7 @@ impl Adapter for GhopOfficial {
                 seed: Some(s),
                 hand: HandSpec {
                     model: "mesh".into(),
-                    path: Some(relative(&hand, &opts.out_dir).display().to_string()),
+                    path: Some(relative(&hand, &opts.out_dir)),
                     ..Default::default()
                 },
                 object_pose: None,
@@ -179,24 +179,4 @@ fn metric(dir: &Path, index: &str, s: u64) -> std::result::Result<Option<f64>, (
             format!("has {} scores, none for sample {s}", list.len()),
         )),
     }
-}
-
-/// `path` relative to `base` (both made absolute), or `path` if they share no root.
-pub(super) fn relative(path: &Path, base: &Path) -> PathBuf {
-    let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
-    let (path, base) = (abs(path), abs(base));
-    let (p, b): (Vec<Component>, Vec<Component>) =
-        (path.components().collect(), base.components().collect());
-    let common = p.iter().zip(&b).take_while(|(x, y)| x == y).count();
-    if common == 0 {
-        return path;
-    }
-    let mut out = PathBuf::new();
-    for _ in common..b.len() {
-        out.push("..");
-    }
-    for c in &p[common..] {
-        out.push(c);
-    }
-    out
 }

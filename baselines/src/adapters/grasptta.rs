@@ -26,7 +26,7 @@
 //! fork's `forward` makes the articulation `c @ hands_components` (`mano/model.py`
 //! L242, L328) and adds a zero mean (`flat_hand_mean`, L251-252). graspbench reads
 //! axis-angle only, so the adapter multiplies by MANO's `hands_components` (45x45, from
-//! the user's `MANO_RIGHT.npz`) and writes `flat_hand_mean: true`. The fork also calls
+//! the user's `MANO_RIGHT.pkl` or its `.npz`) and writes `flat_hand_mean: true`. The fork also calls
 //! `lbs(self.betas, ...)` (L335), the layer's own zero betas, not the `betas` passed in:
 //! the hand the script scored has the mean shape, so the records carry zero betas (the
 //! written ones, ~1e-6, are kept in `meta.betas_written`).
@@ -53,14 +53,16 @@
 
 use std::path::{Path, PathBuf};
 
+use std::sync::Arc;
+
 use harness::grasp::{GraspRecord, HandSpec, PoseSpec, RotationSpec, GRASP_SCHEMA};
-use harness::hand::kinematics::{pose_rig, N_POSE};
 use harness::hand::mano::Side;
+use harness::hand::skinned::SkinnedHand;
 use harness::pose::Pose;
 use harness::{Error, Result};
 use serde_json::{json, Value};
 
-use super::{Adapter, ImportOptions, Imported};
+use super::{mano, Adapter, ImportOptions, Imported};
 
 /// GraspTTA's HO3D objects, by the number in `obj_id_N.json` (its `object_names`, with
 /// `int(name[:3])` as the number; the ids `gen_diverse_grasp_ho3d.py` L181 accepts).
@@ -80,115 +82,27 @@ pub const HO3D_OBJECTS: [(u32, &str); 10] = [
 /// `cam_extr[:3, :3]` of `gen_diverse_grasp_ho3d.py` L103.
 pub const CAM_EXTR: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]];
 
-/// What the conversion needs from the right-hand MANO model.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ManoPca {
-    /// `hands_components`: row `i` is PCA component `i` (45 axis-angle values).
-    pub components: Vec<[f64; 45]>,
-    /// The mean-shape rest root joint `J0` (metres).
-    pub root_joint: [f64; 3],
-}
-
-impl ManoPca {
-    /// Reads `MANO_RIGHT.npz` in `dir` (`hands_components`, and the model for `J0`).
-    pub fn load(dir: &Path) -> Result<ManoPca> {
-        let npz = dir.join("MANO_RIGHT.npz");
-        if !npz.exists() {
-            let why = if dir.join("MANO_RIGHT.pkl").exists() {
-                "has MANO_RIGHT.pkl only: GraspTTA's hand poses are PCA coefficients, and \
-                 `hands_components` is read from the .npz conversion only (e.g. \
-                 `np.savez('MANO_RIGHT.npz', **pickle.load(f, encoding='latin1'))` with \
-                 chumpy values as arrays)"
-            } else {
-                "has no MANO_RIGHT.npz: GraspTTA's hand poses are PCA coefficients and \
-                 need MANO's `hands_components` to become axis-angle"
-            };
-            return Err(Error::file(dir, format!("MANO folder {why}")));
-        }
-        let components = read_components(&npz)?;
-        let hand = harness::hand::mano::load(dir, Side::Right)?;
-        let posed = pose_rig(&hand.rig, &[0.0; N_POSE], &[0.0; 10], [0.0; 3]);
-        Ok(ManoPca {
-            components,
-            root_joint: posed.joints[0],
-        })
-    }
-
-    /// `c @ hands_components`: 45 PCA coefficients to 45 axis-angle values.
-    pub fn to_axis_angle(&self, coefficients: &[f64]) -> Vec<f64> {
-        let mut out = vec![0.0; 45];
-        for (c, row) in coefficients.iter().zip(&self.components) {
-            for (o, r) in out.iter_mut().zip(row) {
-                *o += c * r;
-            }
-        }
-        out
-    }
-}
-
-fn read_components(npz: &Path) -> Result<Vec<[f64; 45]>> {
-    let mut archive = npyz::npz::NpzArchive::open(npz)
-        .map_err(|e| Error::file(npz, format!("not a readable .npz: {e}")))?;
-    let file = archive
-        .by_name("hands_components")
-        .map_err(|e| Error::file(npz, format!("array `hands_components`: {e}")))?
-        .ok_or_else(|| Error::file(npz, "array `hands_components` is missing"))?;
-    let shape = file.shape().to_vec();
-    if shape.len() != 2 || shape[0] < 45 || shape[1] != 45 {
-        return Err(Error::file(
-            npz,
-            format!("array `hands_components` has shape {shape:?}, expected [45, 45]"),
-        ));
-    }
-    let fortran = file.order() == npyz::Order::Fortran;
-    let values: Vec<f64> = match file.try_data::<f64>() {
-        Ok(r) => r.collect::<std::io::Result<_>>(),
-        Err(f) => f
-            .try_data::<f32>()
-            .map_err(|f| {
-                std::io::Error::other(format!("dtype {} is not f32/f64", f.dtype().descr()))
-            })
-            .and_then(|r| r.map(|x| x.map(f64::from)).collect()),
-    }
-    .map_err(|e| Error::file(npz, format!("array `hands_components`: {e}")))?;
-    let rows = shape[0] as usize;
-    Ok((0..45)
-        .map(|i| {
-            std::array::from_fn(|j| {
-                if fortran {
-                    values[j * rows + i]
-                } else {
-                    values[i * 45 + j]
-                }
-            })
-        })
-        .collect())
-}
-
-/// The `grasptta` adapter. [`GraspTta::default`] reads the MANO model from
+/// The `grasptta` adapter. [`GraspTta::default`] reads the right MANO model from
 /// `$GRASPBENCH_MANO_DIR` when it imports; [`GraspTta::with_mano`] takes it given.
 #[derive(Clone, Debug, Default)]
 pub struct GraspTta {
-    mano: Option<ManoPca>,
+    mano: Option<Arc<SkinnedHand>>,
 }
 
 impl GraspTta {
-    pub fn with_mano(mano: ManoPca) -> GraspTta {
+    pub fn with_mano(mano: Arc<SkinnedHand>) -> GraspTta {
         GraspTta { mano: Some(mano) }
     }
 
-    fn mano(&self) -> Result<ManoPca> {
-        if let Some(m) = &self.mano {
-            return Ok(m.clone());
-        }
-        let dir = std::env::var_os("GRASPBENCH_MANO_DIR").ok_or_else(|| {
-            Error::input(
+    fn mano(&self) -> Result<Arc<SkinnedHand>> {
+        match &self.mano {
+            Some(m) => Ok(m.clone()),
+            None => mano::model_from_env(
+                Side::Right,
                 "GraspTTA's hand poses are 45 MANO PCA coefficients (use_pca=True); converting \
-                 them needs MANO's hands_components: set GRASPBENCH_MANO_DIR to the folder with \
-                 MANO_RIGHT.npz",
-            )
-        })?;
-        ManoPca::load(Path::new(&dir))
+                 them needs MANO's hands_components",
+            ),
+        }
     }
 }
 
@@ -212,7 +126,7 @@ impl Adapter for GraspTta {
     }
 
     fn summary(&self) -> &'static str {
-        "GraspTTA gen_diverse_grasp_ho3d.py output: diverse_grasp/ho3d/obj_id_N.json (MANO PCA; needs MANO_RIGHT.npz)"
+        "GraspTTA gen_diverse_grasp_ho3d.py output: diverse_grasp/ho3d/obj_id_N.json (MANO PCA; needs MANO_RIGHT.pkl or .npz)"
     }
 
     fn import(&self, path: &Path, opts: &ImportOptions) -> Result<Imported> {
@@ -242,11 +156,11 @@ impl Adapter for GraspTta {
                 "no obj_id_N.json files (GraspTTA writes diverse_grasp/ho3d/obj_id_N.json)",
             ));
         }
-        let mano = self.mano()?;
+        let hand = self.mano()?;
         let method = opts.method.clone().unwrap_or_else(|| self.name().into());
         let mut out = Imported::default();
         for file in files {
-            match read_file(&file, &method, &mano) {
+            match read_file(&file, &method, &hand) {
                 Ok(records) => out.records.extend(records),
                 Err(why) if single => return Err(Error::file(&file, why)),
                 Err(why) => out.skipped.push((file, why)),
@@ -260,7 +174,7 @@ impl Adapter for GraspTta {
 fn read_file(
     path: &Path,
     method: &str,
-    mano: &ManoPca,
+    hand: &SkinnedHand,
 ) -> std::result::Result<Vec<GraspRecord>, String> {
     let n = file_object_id(path).ok_or("not named obj_id_N.json")?;
     let name = object_name(n).ok_or_else(|| {
@@ -295,7 +209,7 @@ fn read_file(
     (0..params.len())
         .map(|k| {
             grasp(
-                k, &params[k], &rs[k], &ts[k], &angles[k], name, method, path, mano,
+                k, &params[k], &rs[k], &ts[k], &angles[k], name, method, path, hand,
             )
             .map_err(|e| format!("grasp {k}: {e}"))
         })
@@ -331,7 +245,7 @@ fn grasp(
     name: &str,
     method: &str,
     path: &Path,
-    mano: &ManoPca,
+    hand: &SkinnedHand,
 ) -> std::result::Result<GraspRecord, String> {
     let p = numbers(param, "recon_params")?;
     if p.len() != 61 {
@@ -374,11 +288,15 @@ fn grasp(
 
     let f = CAM_EXTR;
     let (go, pca, tr) = (&p[10..13], &p[13..58], &p[58..61]);
-    let r_g = Pose::rotation_from_axis_angle([go[0], go[1], go[2]]);
-    let global_orient = axis_angle(&matmul(&f, &r_g));
-    let j0 = mano.root_joint;
-    let transl: Vec<f64> = (0..3).map(|i| f[i][i] * (tr[i] + j0[i]) - j0[i]).collect();
-    let rotation = matmul(&f, &rot);
+    let root = mano::rest_root(hand, &[]);
+    let (global_orient, transl) = mano::move_hand(
+        [go[0], go[1], go[2]],
+        [tr[0], tr[1], tr[2]],
+        root,
+        &f,
+        [0.0; 3],
+    );
+    let rotation = mano::matmul(&f, &rot);
     let translation = std::array::from_fn(|i| f[i][i] * trans[i]);
     Ok(GraspRecord {
         schema: Some(GRASP_SCHEMA.into()),
@@ -390,11 +308,12 @@ fn grasp(
             model: "mano".into(),
             side: Some("right".into()),
             global_orient: Some(global_orient.to_vec()),
-            hand_pose: Some(mano.to_axis_angle(pca)),
+            hand_pose: Some(mano::pca_to_axis_angle(hand, pca)?),
             betas: Some(vec![0.0; 10]),
-            transl: Some(transl),
+            transl: Some(transl.to_vec()),
             flat_hand_mean: Some(true),
             path: None,
+            v_template: None,
         },
         object_pose: Some(PoseSpec {
             rotation: Some(RotationSpec::Matrix(rotation)),
@@ -411,51 +330,4 @@ fn grasp(
             "hand_pose_pca": pca,
         })),
     })
-}
-
-fn matmul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
-}
-
-/// A rotation matrix's axis-angle vector, through the quaternion (Shepperd's method), so
-/// angles near pi keep full precision.
-pub fn axis_angle(r: &[[f64; 3]; 3]) -> [f64; 3] {
-    let tr = r[0][0] + r[1][1] + r[2][2];
-    let (w, x, y, z);
-    if tr >= r[0][0].max(r[1][1]).max(r[2][2]) {
-        let s = (1.0 + tr).sqrt() * 2.0;
-        w = s / 4.0;
-        x = (r[2][1] - r[1][2]) / s;
-        y = (r[0][2] - r[2][0]) / s;
-        z = (r[1][0] - r[0][1]) / s;
-    } else if r[0][0] >= r[1][1] && r[0][0] >= r[2][2] {
-        let s = (1.0 + r[0][0] - r[1][1] - r[2][2]).sqrt() * 2.0;
-        w = (r[2][1] - r[1][2]) / s;
-        x = s / 4.0;
-        y = (r[0][1] + r[1][0]) / s;
-        z = (r[0][2] + r[2][0]) / s;
-    } else if r[1][1] >= r[2][2] {
-        let s = (1.0 + r[1][1] - r[0][0] - r[2][2]).sqrt() * 2.0;
-        w = (r[0][2] - r[2][0]) / s;
-        x = (r[0][1] + r[1][0]) / s;
-        y = s / 4.0;
-        z = (r[1][2] + r[2][1]) / s;
-    } else {
-        let s = (1.0 + r[2][2] - r[0][0] - r[1][1]).sqrt() * 2.0;
-        w = (r[1][0] - r[0][1]) / s;
-        x = (r[0][2] + r[2][0]) / s;
-        y = (r[1][2] + r[2][1]) / s;
-        z = s / 4.0;
-    }
-    let (w, x, y, z) = if w < 0.0 {
-        (-w, -x, -y, -z)
-    } else {
-        (w, x, y, z)
-    };
-    let v = (x * x + y * y + z * z).sqrt();
-    if v < 1e-300 {
-        return [0.0; 3];
-    }
-    let angle = 2.0 * v.atan2(w);
-    [x / v * angle, y / v * angle, z / v * angle]
 }

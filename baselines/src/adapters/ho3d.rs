@@ -101,6 +101,7 @@ fn frame(top: &PyValue, file: &Path, method: &str) -> std::result::Result<GraspR
             transl: Some(transl),
             flat_hand_mean: Some(true),
             path: None,
+            v_template: None,
         },
         object_pose: Some(PoseSpec {
             axis_angle: Some([rot[0], rot[1], rot[2]]),

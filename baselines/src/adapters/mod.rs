@@ -3,13 +3,17 @@
 //! meshes, an object manifest). One [`Adapter`] per source, registered by name for
 //! `graspbench import --from NAME`.
 
+pub mod dexycb;
 pub mod gf;
 pub mod ghop_official;
+pub mod grab;
 pub mod grasptta;
 pub mod ho3d;
+pub mod mano;
+pub mod oakink;
 pub mod obman;
 
-use std::path::{Path, PathBuf};
+use std::path::{Component, Path, PathBuf};
 
 use harness::grasp::GraspRecord;
 use harness::Result;
@@ -61,7 +65,10 @@ pub fn adapters() -> Vec<Box<dyn Adapter>> {
         Box::new(gf::GraspingField::default()),
         Box::new(ho3d::Ho3d),
         Box::new(obman::ObMan::from_env()),
+        Box::new(oakink::OakInk::default()),
+        Box::new(grab::Grab),
         Box::new(ghop_official::GhopOfficial),
+        Box::new(dexycb::DexYcb::default()),
     ]
 }
 
@@ -73,4 +80,25 @@ pub fn adapter(name: &str) -> Result<Box<dyn Adapter>> {
     all.into_iter().find(|a| a.name() == name).ok_or_else(|| {
         harness::Error::input(format!("unknown source `{name}` for --from; known: {list}"))
     })
+}
+
+/// `path` relative to `base` (both made absolute, `..` where needed), or `path` made
+/// absolute if they share no root: how records name files beside their grasp file.
+pub(crate) fn relative(path: &Path, base: &Path) -> String {
+    let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let (path, base) = (abs(path), abs(base));
+    let p: Vec<Component> = path.components().collect();
+    let b: Vec<Component> = base.components().collect();
+    let common = p.iter().zip(&b).take_while(|(x, y)| x == y).count();
+    if common == 0 {
+        return path.display().to_string();
+    }
+    let mut out = PathBuf::new();
+    for _ in common..b.len() {
+        out.push("..");
+    }
+    for c in &p[common..] {
+        out.push(c);
+    }
+    out.display().to_string()
 }

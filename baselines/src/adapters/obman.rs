@@ -36,6 +36,7 @@ use harness::Result;
 use serde_json::json;
 
 use super::ho3d::{frame_id, meta_files, numbers, text};
+use super::mano::{matmul, move_hand};
 use super::{Adapter, ImportOptions, Imported, ImportedObject};
 
 /// MANO right hand, betas 0: rest position of the root joint, metres
@@ -152,11 +153,18 @@ impl ObMan {
             return Err(format!("key `affine_transform` / obj_scale: {defect}"));
         }
         let m = matmul(&CAM, &ra);
-        let u = apply(&CAM, ta);
-        let rg = Pose::rotation_from_axis_angle([pose[0], pose[1], pose[2]]);
-        let global = axis_angle(&matmul(&m, &rg));
-        let moved_root = apply(&m, add(J0_RIGHT, [t[0], t[1], t[2]]));
-        let transl: Vec<f64> = (0..3).map(|i| moved_root[i] + u[i] - J0_RIGHT[i]).collect();
+        let u = Pose {
+            rotation: CAM,
+            translation: [0.0; 3],
+        }
+        .apply(ta);
+        let (global, transl) = move_hand(
+            [pose[0], pose[1], pose[2]],
+            [t[0], t[1], t[2]],
+            J0_RIGHT,
+            &m,
+            u,
+        );
 
         let (class_id, sample_id) = ids(top)?;
         let object_id = format!("shapenet/{class_id}/{sample_id}@{s}");
@@ -194,9 +202,10 @@ impl ObMan {
                 global_orient: Some(global.to_vec()),
                 hand_pose: Some(pose[3..].to_vec()),
                 betas: Some(vec![0.0; 10]),
-                transl: Some(transl),
+                transl: Some(transl.to_vec()),
                 flat_hand_mean: Some(true),
                 path: None,
+                v_template: None,
             },
             object_pose: Some(PoseSpec {
                 rotation: Some(RotationSpec::Matrix(m)),
@@ -238,52 +247,4 @@ fn det3(a: &M3) -> f64 {
     a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
         - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
         + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
-}
-
-fn matmul(a: &M3, b: &M3) -> M3 {
-    let mut out = [[0.0; 3]; 3];
-    for (i, row) in out.iter_mut().enumerate() {
-        for (j, x) in row.iter_mut().enumerate() {
-            *x = (0..3).map(|k| a[i][k] * b[k][j]).sum();
-        }
-    }
-    out
-}
-
-fn apply(a: &M3, v: [f64; 3]) -> [f64; 3] {
-    [0, 1, 2].map(|i| a[i][0] * v[0] + a[i][1] * v[1] + a[i][2] * v[2])
-}
-
-fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-
-/// A rotation matrix's axis-angle vector (the log map), also near 0 and pi.
-pub fn axis_angle(r: &M3) -> [f64; 3] {
-    let cos = ((r[0][0] + r[1][1] + r[2][2] - 1.0) / 2.0).clamp(-1.0, 1.0);
-    let theta = cos.acos();
-    let w = [r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1]];
-    if theta < 1e-7 {
-        return w.map(|x| x / 2.0);
-    }
-    if theta < std::f64::consts::PI - 1e-4 {
-        let k = theta / (2.0 * theta.sin());
-        return w.map(|x| x * k);
-    }
-    // Near pi: the axis from the symmetric part, its sign from the skew part.
-    let i = (0..3)
-        .max_by(|&a, &b| r[a][a].total_cmp(&r[b][b]))
-        .expect("three diagonal entries");
-    let mut axis = [0.0; 3];
-    axis[i] = ((r[i][i] - cos) / (1.0 - cos)).max(0.0).sqrt();
-    for j in (0..3).filter(|&j| j != i) {
-        axis[j] = (r[i][j] + r[j][i]) / (2.0 * (1.0 - cos) * axis[i]);
-    }
-    let n = axis.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let sign = if axis.iter().zip(&w).map(|(a, b)| a * b).sum::<f64>() < 0.0 {
-        -1.0
-    } else {
-        1.0
-    };
-    axis.map(|x| sign * x / n * theta)
 }

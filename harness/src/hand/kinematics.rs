@@ -110,9 +110,9 @@ pub fn full_pose(
 }
 
 /// Template plus shape blend shapes: v + shapedirs . betas (betas may be shorter than K).
-pub fn shape(rig: &Rig, betas: &[f64]) -> Vec<Vec3> {
+pub fn shape(rig: &Rig, template: &[Vec3], betas: &[f64]) -> Vec<Vec3> {
     let k = rig.n_betas;
-    rig.v_template
+    template
         .iter()
         .enumerate()
         .map(|(i, v)| {
@@ -225,11 +225,23 @@ pub fn skin(vertices: &[Vec3], weights: &[f64], global: &[Rigid], joints: &[Vec3
 
 /// Poses the rig: `pose` is the full 48 axis-angle values (mean already added).
 pub fn pose_rig(rig: &Rig, pose: &[f64; N_POSE], betas: &[f64], transl: Vec3) -> Posed {
+    pose_rig_on(rig, &rig.v_template, pose, betas, transl)
+}
+
+/// [`pose_rig`] with `template` (as many vertices as the rig's) in place of the rig's
+/// rest vertices: a subject's own MANO template, from which the joints are regressed.
+pub fn pose_rig_on(
+    rig: &Rig,
+    template: &[Vec3],
+    pose: &[f64; N_POSE],
+    betas: &[f64],
+    transl: Vec3,
+) -> Posed {
     let rotations: Vec<Mat3> = pose
         .chunks_exact(3)
         .map(|a| Pose::rotation_from_axis_angle([a[0], a[1], a[2]]))
         .collect();
-    let mut rest = shape(rig, betas);
+    let mut rest = shape(rig, template, betas);
     let joints = match &rig.joints {
         RestJoints::Regressed(r) => regress_joints(r, &rest),
         RestJoints::Fixed(j) => j.to_vec(),

@@ -201,8 +201,10 @@ fn check(
         get("kintree_table", true)?.unwrap(),
         get("f", true)?.unwrap(),
         get("hands_mean", true)?.unwrap(),
+        get("hands_components", false)?,
     );
-    let (v_template, shapedirs, posedirs, j_regressor, weights, kintree, f, mean) = arrays;
+    let (v_template, shapedirs, posedirs, j_regressor, weights, kintree, f, mean, components) =
+        arrays;
     if v_template.shape != [v, 3] {
         return Err(bad("v_template", "(778, 3)", &v_template));
     }
@@ -267,6 +269,23 @@ fn check(
     }
     let mut hands_mean = [0.0; N_POSE - 3];
     hands_mean.copy_from_slice(&mean.values);
+    // MANO ships all 45 components; a model may keep fewer rows, never other columns.
+    let pca_components = match components {
+        Some(c) if c.values.iter().any(|x| !x.is_finite()) => {
+            return Err(Error::file(
+                path,
+                "array `hands_components` has a NaN or infinite value",
+            ))
+        }
+        Some(c) if c.shape.len() == 2 && c.shape[1] == 45 && c.shape[0] <= 45 => Some(
+            c.values
+                .chunks_exact(45)
+                .map(|row| std::array::from_fn(|j| row[j]))
+                .collect::<Arc<[[f64; 45]]>>(),
+        ),
+        Some(c) => return Err(bad("hands_components", "(45, 45)", &c)),
+        None => None,
+    };
     let all = [
         ("v_template", &v_template.values),
         ("shapedirs", &shapedirs),
@@ -308,6 +327,7 @@ fn check(
             Side::Left => HALO_SEAL_RING.iter().rev().copied().collect(),
         }),
         mean_pose: hands_mean,
+        pca_components,
         fingertips: match side {
             Side::Right => TIPS_RIGHT,
             Side::Left => TIPS_LEFT,
@@ -325,12 +345,29 @@ impl HandModel for Mano {
     }
 
     fn build(&self, spec: &HandSpec, ctx: &HandContext) -> Result<HandMesh> {
-        ctx.mano(Side::parse(spec.side.as_deref())?)?.build(spec)
+        let model = ctx.mano(Side::parse(spec.side.as_deref())?)?;
+        match &spec.v_template {
+            None => model.build(spec),
+            Some(rel) => {
+                let path = super::resolve(&ctx.grasp_dir, rel);
+                let template = crate::io::mesh_io::load_mesh(&path, 1.0)?;
+                if template.vertices.len() != N_VERTICES {
+                    return Err(Error::file(
+                        &path,
+                        format!(
+                            "hand.v_template has {} vertices, not MANO's {N_VERTICES} (in MANO's order)",
+                            template.vertices.len()
+                        ),
+                    ));
+                }
+                model.build_with_template(spec, &template.vertices)
+            }
+        }
     }
 }
 
 /// The arrays the model is built from.
-const ARRAYS: [&str; 8] = [
+const ARRAYS: [&str; 9] = [
     "v_template",
     "shapedirs",
     "posedirs",
@@ -339,6 +376,7 @@ const ARRAYS: [&str; 8] = [
     "kintree_table",
     "f",
     "hands_mean",
+    "hands_components",
 ];
 
 /// A numeric array in C order, as f64.

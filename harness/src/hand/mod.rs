@@ -141,6 +141,11 @@ impl HandModel for MeshFileHand {
                 "hand.model is `mesh` but hand.path is missing: give the mesh file",
             )
         })?;
+        if spec.v_template.is_some() {
+            return Err(crate::error::Error::input(
+                "hand.v_template is a MANO vertex template: it is read for model `mano` only, not `mesh`",
+            ));
+        }
         let path = resolve(&ctx.grasp_dir, rel);
         if !path.exists() {
             return Err(crate::error::Error::file(

@@ -80,6 +80,7 @@ fn parse(text: &str) -> SkinnedHand {
         open_faces: a.faces[..a.n_open_faces].into(),
         closed_faces: a.faces.into(),
         mean_pose,
+        pca_components: None,
         fingertips: a.fingertips,
         contact_zones: a.contact_zones.into(),
         seal_ring: None,

@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use super::kinematics::{full_pose, pose_rig, RestJoints, Rig, N_POSE};
+use super::kinematics::{full_pose, pose_rig_on, RestJoints, Rig, N_POSE};
 use super::mano::Side;
 use super::HandMesh;
 use crate::error::{Error, Result};
@@ -35,6 +35,9 @@ pub struct SkinnedHand {
     /// Added to the articulation unless `flat_hand_mean`: MANO's `hands_mean`, or the
     /// open hand's relaxed pose.
     pub mean_pose: [f64; N_POSE - 3],
+    /// MANO's `hands_components` (row `i` is PCA component `i`), for the adapters whose
+    /// sources store PCA coefficients; `None` for the open hand.
+    pub pca_components: Option<Arc<[[f64; N_POSE - 3]]>>,
     /// Tip vertices, thumb to pinky ([`FINGERS`]).
     pub fingertips: [usize; 5],
     /// Each vertex's zone ([`ZONE_NAMES`]) or [`NO_ZONE`].
@@ -47,7 +50,36 @@ pub struct SkinnedHand {
 impl SkinnedHand {
     /// Poses the hand of a grasp record. Betas shape the hand where the model has shape
     /// blend shapes; a model without them (the open hand) has one shape and reads none.
+    /// A record's `v_template` is a file: see [`SkinnedHand::build_with_template`].
     pub fn build(&self, spec: &HandSpec) -> Result<HandMesh> {
+        if spec.v_template.is_some() {
+            return Err(Error::input(format!(
+                "hand.v_template is a MANO vertex template: it is read for model `mano` only, not `{}`",
+                spec.model
+            )));
+        }
+        self.posed(spec, &self.rig.v_template)
+    }
+
+    /// [`SkinnedHand::build`] on another rest template (a subject's own, GRAB's `vtemp`):
+    /// MANO's vertex count, and a rig whose joints are regressed from the vertices.
+    pub fn build_with_template(&self, spec: &HandSpec, template: &[Vec3]) -> Result<HandMesh> {
+        if template.len() != self.rig.v_template.len() {
+            return Err(Error::input(format!(
+                "hand.v_template has {} vertices; the model has {}",
+                template.len(),
+                self.rig.v_template.len()
+            )));
+        }
+        if !matches!(self.rig.joints, RestJoints::Regressed(_)) {
+            return Err(Error::input(
+                "hand.v_template needs a model whose joints are regressed from its vertices (MANO)",
+            ));
+        }
+        self.posed(spec, template)
+    }
+
+    fn posed(&self, spec: &HandSpec, template: &[Vec3]) -> Result<HandMesh> {
         let mut pose = full_pose(spec.global_orient.as_deref(), spec.hand_pose.as_deref())
             .map_err(Error::input)?;
         if !spec.flat_hand_mean.unwrap_or(false) {
@@ -75,7 +107,7 @@ impl SkinnedHand {
                 )))
             }
         };
-        let posed = pose_rig(&self.rig, &pose, betas, transl);
+        let posed = pose_rig_on(&self.rig, template, &pose, betas, transl);
         let mut points = posed.joints;
         points.extend(self.fingertips.iter().map(|&i| posed.vertices[i]));
         Ok(HandMesh {

@@ -12,7 +12,9 @@
 //!   at protocol 2);
 //! - numpy scalars (`numpy.core.multiarray.scalar`, e.g. an `np.float64` loss) as
 //!   numbers;
-//! - scipy `csc_matrix` as a dense array.
+//! - scipy `csc_matrix` as a dense array;
+//! - numpy object arrays (`allow_pickle` data, e.g. the dicts `np.savez` stores) as their
+//!   element (0-d) or a flat list of them.
 //!
 //! Anything else with a class (chumpy's `Ch`, ...) is kept as [`PyValue::Object`] with
 //! its state, and a value that could not be decoded (an array of an unsupported dtype)
@@ -170,8 +172,15 @@ pub fn parse(bytes: &[u8]) -> std::result::Result<PyValue, String> {
         .iter()
         .position(|op| *op == PickleOp::STOP)
         .ok_or_else(|| corrupt("it ends before the pickle's STOP"))?;
+    // Protocol 4's FRAME only sizes the reader's buffer; repugnant-pickle leaves it on
+    // the stack as a value.
+    let ops: Vec<PickleOp> = ops[..=stop]
+        .iter()
+        .filter(|op| !matches!(op, PickleOp::FRAME(_)))
+        .cloned()
+        .collect();
     let (values, _) =
-        repugnant_pickle::evaluate(&ops[..=stop], true).map_err(|e| corrupt(&e.to_string()))?;
+        repugnant_pickle::evaluate(&ops, true).map_err(|e| corrupt(&e.to_string()))?;
     match values.as_slice() {
         [top] => Ok(convert(top)),
         other => Err(corrupt(&format!(
@@ -396,8 +405,28 @@ fn ndarray_state(state: &Value) -> std::result::Result<PyValue, String> {
         return Err("an unreadable array state".into());
     };
     let shape = shape_of(shape)?;
+    if dtype_of(dtype)?.0.starts_with('O') {
+        return object_array(&shape, data);
+    }
     let fortran = int(fortran) == Some(1);
     array(shape, dtype, fortran, &bytes_of(data)?)
+}
+
+/// An object array's state holds its elements as a list: a 0-d array (what `np.savez`
+/// makes of a dict, read back with `.item()`) is its one element, any other a flat list.
+fn object_array(shape: &[u64], data: &Value) -> std::result::Result<PyValue, String> {
+    let Value::Seq(_, items) = data else {
+        return Err("an object array whose elements are not a list".into());
+    };
+    let mut items: Vec<PyValue> = items.iter().map(convert).collect();
+    match (shape, items.len()) {
+        ([], 1) => Ok(items.remove(0)),
+        _ if shape.iter().product::<u64>() as usize == items.len() => Ok(PyValue::List(items)),
+        _ => Err(format!(
+            "an object array of shape {shape:?} with {} elements",
+            items.len()
+        )),
+    }
 }
 
 /// Protocol 5's `_frombuffer(buffer, dtype, shape, order)`.
@@ -430,6 +459,17 @@ fn array(
     data: &[u8],
 ) -> std::result::Result<PyValue, String> {
     let (descr, big_endian) = dtype_of(dtype)?;
+    numeric_array(shape, descr, big_endian, fortran, data)
+}
+
+/// A numeric array from its raw bytes: `descr` without byte order (`f8`, `i4`, `b1`).
+pub(crate) fn numeric_array(
+    shape: Vec<u64>,
+    descr: &str,
+    big_endian: bool,
+    fortran: bool,
+    data: &[u8],
+) -> std::result::Result<PyValue, String> {
     let n = shape.iter().product::<u64>() as usize;
     let values = decode(data, descr, big_endian, n)?;
     let values = if fortran && shape.len() > 1 {

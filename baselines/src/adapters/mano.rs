@@ -1,0 +1,130 @@
+//! What the dataset adapters need from the user's MANO model, and the one frame change
+//! they all make. Sources store hands in ways graspbench's records do not (PCA
+//! coefficients, a translation of the root joint, another frame); converting exactly
+//! needs MANO's own arrays (`hands_components`, `hands_mean`, the shaped rest root
+//! joint), which are licensed and so are read from the user's MANO folder at import.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use harness::hand::kinematics::{pose_rig, N_POSE};
+use harness::hand::mano::Side;
+use harness::hand::skinned::SkinnedHand;
+use harness::mesh::Vec3;
+use harness::pose::Pose;
+use harness::{Error, Result};
+
+/// The MANO model of `side` from `$GRASPBENCH_MANO_DIR`; `purpose` says in the error why
+/// the source needs it.
+pub fn model_from_env(side: Side, purpose: &str) -> Result<Arc<SkinnedHand>> {
+    let dir = std::env::var_os("GRASPBENCH_MANO_DIR").ok_or_else(|| {
+        Error::input(format!(
+            "{purpose}: set GRASPBENCH_MANO_DIR to the folder with {}.pkl (or its .npz conversion)",
+            side.file_stem()
+        ))
+    })?;
+    harness::hand::mano::load(Path::new(&dir), side).map(Arc::new)
+}
+
+/// `c @ hands_components`: PCA coefficients (up to 45) to 45 axis-angle values, without
+/// the mean.
+pub fn pca_to_axis_angle(
+    hand: &SkinnedHand,
+    coefficients: &[f64],
+) -> std::result::Result<Vec<f64>, String> {
+    let components = hand.pca_components.as_deref().ok_or(
+        "the MANO model has no `hands_components` (MANO_*.pkl ships them; keep them in an .npz conversion)",
+    )?;
+    if coefficients.len() > components.len() {
+        return Err(format!(
+            "{} PCA coefficients, but the MANO model has {} components",
+            coefficients.len(),
+            components.len()
+        ));
+    }
+    let mut out = vec![0.0; 45];
+    for (c, row) in coefficients.iter().zip(components) {
+        for (o, r) in out.iter_mut().zip(row) {
+            *o += c * r;
+        }
+    }
+    Ok(out)
+}
+
+/// The shaped rest root joint `J0(betas)`: the pivot of MANO's global rotation, which
+/// does not move with the pose (metres).
+pub fn rest_root(hand: &SkinnedHand, betas: &[f64]) -> Vec3 {
+    let betas = &betas[..betas.len().min(hand.rig.n_betas)];
+    pose_rig(&hand.rig, &[0.0; N_POSE], betas, [0.0; 3]).joints[0]
+}
+
+/// A MANO hand (`global_orient`, `transl`, rest root `root`) after the rigid map
+/// `p -> rotation p + translation`. MANO rotates about the root, `v = R_g (x - J0) + J0 +
+/// transl`, so the new hand has `R' = rotation R_g` and `transl' = rotation (J0 + transl)
+/// + translation - J0`; the articulation is unchanged.
+pub fn move_hand(
+    global_orient: Vec3,
+    transl: Vec3,
+    root: Vec3,
+    rotation: &[[f64; 3]; 3],
+    translation: Vec3,
+) -> (Vec3, Vec3) {
+    let moved = Pose {
+        rotation: *rotation,
+        translation,
+    };
+    let r = matmul(rotation, &Pose::rotation_from_axis_angle(global_orient));
+    let p = moved.apply([
+        root[0] + transl[0],
+        root[1] + transl[1],
+        root[2] + transl[2],
+    ]);
+    (axis_angle(&r), std::array::from_fn(|i| p[i] - root[i]))
+}
+
+pub fn matmul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
+}
+
+/// A rotation matrix's axis-angle vector, through the quaternion (Shepperd's method), so
+/// angles near pi keep full precision.
+pub fn axis_angle(r: &[[f64; 3]; 3]) -> [f64; 3] {
+    let tr = r[0][0] + r[1][1] + r[2][2];
+    let (w, x, y, z);
+    if tr >= r[0][0].max(r[1][1]).max(r[2][2]) {
+        let s = (1.0 + tr).sqrt() * 2.0;
+        w = s / 4.0;
+        x = (r[2][1] - r[1][2]) / s;
+        y = (r[0][2] - r[2][0]) / s;
+        z = (r[1][0] - r[0][1]) / s;
+    } else if r[0][0] >= r[1][1] && r[0][0] >= r[2][2] {
+        let s = (1.0 + r[0][0] - r[1][1] - r[2][2]).sqrt() * 2.0;
+        w = (r[2][1] - r[1][2]) / s;
+        x = s / 4.0;
+        y = (r[0][1] + r[1][0]) / s;
+        z = (r[0][2] + r[2][0]) / s;
+    } else if r[1][1] >= r[2][2] {
+        let s = (1.0 + r[1][1] - r[0][0] - r[2][2]).sqrt() * 2.0;
+        w = (r[0][2] - r[2][0]) / s;
+        x = (r[0][1] + r[1][0]) / s;
+        y = s / 4.0;
+        z = (r[1][2] + r[2][1]) / s;
+    } else {
+        let s = (1.0 + r[2][2] - r[0][0] - r[1][1]).sqrt() * 2.0;
+        w = (r[1][0] - r[0][1]) / s;
+        x = (r[0][2] + r[2][0]) / s;
+        y = (r[1][2] + r[2][1]) / s;
+        z = s / 4.0;
+    }
+    let (w, x, y, z) = if w < 0.0 {
+        (-w, -x, -y, -z)
+    } else {
+        (w, x, y, z)
+    };
+    let v = (x * x + y * y + z * z).sqrt();
+    if v < 1e-300 {
+        return [0.0; 3];
+    }
+    let angle = 2.0 * v.atan2(w);
+    [x / v * angle, y / v * angle, z / v * angle]
+}
