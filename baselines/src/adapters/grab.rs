@@ -49,7 +49,6 @@
 //! whose sign smplx issue 48 is about, play no part with zero betas). Consecutive such
 //! frames are one held grasp: each run gives one record, at its middle frame.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use harness::grasp::{GraspRecord, HandSpec, PoseSpec, GRASP_SCHEMA};
@@ -82,27 +81,21 @@ impl Adapter for Grab {
     fn import(&self, path: &Path, opts: &ImportOptions) -> Result<Imported> {
         let method = opts.method.clone().unwrap_or_else(|| self.name().into());
         let mut out = Imported::default();
-        let mut objects = BTreeMap::new();
         for file in sequences(path)? {
             let read = npz::read(&file)
                 .map_err(|e| e.to_string())
-                .and_then(|members| sequence(&members, &file, &method, opts));
-            match read {
-                Ok((records, object)) if records.is_empty() => out.skipped.push((
-                    file,
-                    format!(
-                        "no one-hand grasp frames (one hand touching `{}`, the other not, lifted >= 5 mm)",
-                        object.id
-                    ),
-                )),
-                Ok((records, object)) => {
-                    objects.entry(object.id.clone()).or_insert(object);
-                    out.records.extend(records);
-                }
-                Err(why) => out.skipped.push((file, why)),
-            }
+                .and_then(|members| sequence(&members, &file, &method, opts))
+                .and_then(|(records, object)| {
+                    if records.is_empty() {
+                        return Err(format!(
+                            "no one-hand grasp frames (one hand touching `{}`, the other not, lifted >= 5 mm)",
+                            object.id
+                        ));
+                    }
+                    Ok((records, object))
+                });
+            out.take(file, read);
         }
-        out.objects = objects.into_values().collect();
         Ok(out)
     }
 }

@@ -39,6 +39,26 @@ pub struct Imported {
     pub skipped: Vec<(PathBuf, String)>,
 }
 
+impl Imported {
+    /// What one file gave: its records and the object they are on, or why it was skipped
+    /// (a bad file never stops the others). Objects are kept once per id, in id order.
+    pub(crate) fn take(
+        &mut self,
+        file: PathBuf,
+        read: std::result::Result<(Vec<GraspRecord>, ImportedObject), String>,
+    ) {
+        match read {
+            Ok((records, object)) => {
+                if let Err(at) = self.objects.binary_search_by(|o| o.id.cmp(&object.id)) {
+                    self.objects.insert(at, object);
+                }
+                self.records.extend(records);
+            }
+            Err(why) => self.skipped.push((file, why)),
+        }
+    }
+}
+
 /// Options every adapter understands.
 #[derive(Clone, Debug, Default)]
 pub struct ImportOptions {

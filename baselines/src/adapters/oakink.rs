@@ -50,7 +50,7 @@
 //! oikit loads by default (L34); Tink centred `align_ds` when it made the grasps
 //! (`cal_contact_info.py` L157), which may differ slightly (unverified).
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -142,18 +142,11 @@ impl Adapter for OakInk {
         }
         let hand = self.mano()?;
         let mut meshes: HashMap<String, Res<(PathBuf, Vec3)>> = HashMap::new();
-        let mut objects = BTreeMap::new();
         let mut out = Imported::default();
         for file in files {
-            match grasp(&shape, &hand, &file, &method, &mut meshes) {
-                Ok((rec, obj)) => {
-                    objects.entry(obj.id.clone()).or_insert(obj);
-                    out.records.push(rec);
-                }
-                Err(why) => out.skipped.push((file, why)),
-            }
+            let read = grasp(&shape, &hand, &file, &method, &mut meshes);
+            out.take(file, read.map(|(rec, obj)| (vec![rec], obj)));
         }
-        out.objects = objects.into_values().collect();
         Ok(out)
     }
 }

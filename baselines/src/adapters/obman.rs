@@ -26,7 +26,6 @@
 //! root from [`ObMan::shapenet_root`] (`GRASPBENCH_SHAPENET_DIR` for `--from obman`);
 //! without one the manifest keeps the file's `obj_path` (`.pkl` read as `.obj`).
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use harness::grasp::{GraspRecord, HandSpec, PoseSpec, RotationSpec, GRASP_SCHEMA};
@@ -73,20 +72,13 @@ impl Adapter for ObMan {
     fn import(&self, path: &Path, opts: &ImportOptions) -> Result<Imported> {
         let method = opts.method.clone().unwrap_or_else(|| self.name().into());
         let mut out = Imported::default();
-        let mut objects = BTreeMap::new();
         for file in meta_files(path)? {
             let read = pickle::read(&file)
                 .map_err(|e| e.to_string())
-                .and_then(|top| self.frame(&top, &file, &method));
-            match read {
-                Ok((rec, obj)) => {
-                    objects.entry(obj.id.clone()).or_insert(obj);
-                    out.records.push(rec);
-                }
-                Err(why) => out.skipped.push((file, why)),
-            }
+                .and_then(|top| self.frame(&top, &file, &method))
+                .map(|(rec, obj)| (vec![rec], obj));
+            out.take(file, read);
         }
-        out.objects = objects.into_values().collect();
         Ok(out)
     }
 }
