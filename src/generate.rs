@@ -42,6 +42,10 @@ pub fn registry_with(g: &GhopFlags) -> Registry {
     if let Some(d) = &g.ghop_device {
         o.device = d.clone();
     }
+    o.batch = g
+        .ghop_batch
+        .map(|b| b as usize)
+        .unwrap_or_else(|| ghop::synth::default_batch(&o.device));
     r.register(Box::new(ghop::synth::Ghop::new(g.weights.clone(), o)));
     r
 }
@@ -70,6 +74,10 @@ pub struct GhopFlags {
     /// ghop: where the prior runs: cpu, or cuda[:N] in a build with `--features cuda`.
     #[arg(long)]
     pub ghop_device: Option<String>,
+    /// ghop: grasps of an object synthesised together in one batch (default: 1 on the
+    /// CPU, 8 on a GPU); each keeps its own seed.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub ghop_batch: Option<u64>,
 }
 
 #[derive(Args)]

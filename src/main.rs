@@ -23,6 +23,20 @@ use clap::{Parser, Subcommand};
 #[global_allocator]
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
+/// Tells mimalloc to keep the memory it frees rather than purge it: purged, the next
+/// step's tensors fault it back in, zeroed by the kernel (20 guided UNet passes of the
+/// shipped prior: 57,000 page faults and 21.7 s of CPU, kept: 324 and 18.6 s). The
+/// resident size stays at its peak instead of shrinking between steps. A
+/// `MIMALLOC_PURGE_DELAY` in the environment wins.
+fn keep_freed_memory() {
+    /// `mi_option_purge_delay` in mimalloc.h's option enum (the same in v2 and v3).
+    const PURGE_DELAY: libmimalloc_sys::mi_option_t = 15;
+    if std::env::var_os("MIMALLOC_PURGE_DELAY").is_none() {
+        // SAFETY: sets one of mimalloc's process-wide options; any time is allowed.
+        unsafe { libmimalloc_sys::mi_option_set(PURGE_DELAY, -1) }
+    }
+}
+
 #[derive(Parser)]
 #[command(
     name = "graspbench",
@@ -70,6 +84,7 @@ enum Command {
 }
 
 fn main() {
+    keep_freed_memory();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Eval(a) => eval::run(a),

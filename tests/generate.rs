@@ -66,12 +66,15 @@ fn generate_is_deterministic_and_resumes() {
 }
 
 /// `ghop` (shipped prior, a few SDS iterations) gives the same bytes at 1 and 2 threads,
-/// and every record carries a finite ranking score.
+/// and every record carries a finite ranking score; in batches of 2 it gives the same
+/// grasps (ids, seeds, scores to float rounding), saying its batch.
 #[test]
 fn ghop_is_deterministic_across_thread_counts() {
     let dir = tempfile::tempdir().unwrap();
-    let run = |name: &str, threads: &str| {
+    let run = |name: &str, threads: &str, batch: &str| {
         let args = [
+            "--ghop-batch",
+            batch,
             "--method",
             "ghop",
             "-n",
@@ -90,16 +93,30 @@ fn ghop_is_deterministic_across_thread_counts() {
         ];
         generate(&dir.path().join(name), &args).0
     };
-    let (a, b) = (run("a.jsonl", "1"), run("b.jsonl", "2"));
+    let (a, b) = (run("a.jsonl", "1", "1"), run("b.jsonl", "2", "1"));
     assert_eq!(a, b);
-    let records: Vec<_> = a
-        .lines()
-        .map(|l| harness::grasp::parse_line(l).unwrap())
-        .collect();
+    let parse = |text: &str| -> Vec<_> {
+        text.lines()
+            .map(|l| harness::grasp::parse_line(l).unwrap())
+            .collect()
+    };
+    let records = parse(&a);
     assert_eq!(records.len(), 10);
     assert!(records
         .iter()
         .all(|r| r.method == "ghop" && r.score.is_some_and(f64::is_finite)));
+    let batched = parse(&run("c.jsonl", "2", "2"));
+    assert_eq!(batched.len(), 10);
+    for (one, two) in records.iter().zip(&batched) {
+        assert_eq!((&one.id, one.seed), (&two.id, two.seed));
+        let (s1, s2) = (one.score.unwrap(), two.score.unwrap());
+        assert!(
+            (s1 - s2).abs() < 1e-4 * s1.abs(),
+            "{}: {s1} vs {s2}",
+            one.id
+        );
+        assert_eq!(two.meta.as_ref().unwrap()["sds_batch"], 2);
+    }
 }
 
 #[test]

@@ -829,15 +829,8 @@ pub fn record(
         }
     };
     Ok(GraspRecord {
-        schema: None,
-        id: String::new(),
-        object: String::new(),
-        method: String::new(),
-        seed: None,
-        hand: hand.spec(cfg, model),
-        object_pose: None,
-        score: None,
         meta: Some(meta),
+        ..GraspRecord::generated(hand.spec(cfg, model))
     })
 }
 

@@ -14,6 +14,12 @@ use candle_nn::{VarBuilder, VarMap};
 use ghop::nn::{GhopConfig, UNet3d};
 
 fn main() -> anyhow::Result<()> {
+    // As the binary's `keep_freed_memory` (src/main.rs): mimalloc keeps what it frees,
+    // unless MIMALLOC_PURGE_DELAY says otherwise.
+    if std::env::var_os("MIMALLOC_PURGE_DELAY").is_none() {
+        // SAFETY: sets one of mimalloc's process-wide options (15: purge_delay).
+        unsafe { libmimalloc_sys::mi_option_set(15, -1) }
+    }
     let args: Vec<String> = std::env::args().collect();
     let name = args.get(1).map(String::as_str).unwrap_or("small");
     if name == "sds" {

@@ -340,29 +340,33 @@ pub fn sds_loss(x: &Tensor, x0: &Tensor, abar: f64, object_channels: usize) -> R
 }
 
 /// The ranking score of grids `x` `[B, C, 16^3]` (lower = more plausible): for each
-/// respaced index of `steps` (all 100 by default) and `draws` seeded noise draws,
+/// respaced index of `steps` (all 100 by default) and `draws` noise draws,
 /// `0.5 sum(((1 - abar)(eps_hat - eps))^2)` per grid, averaged. `eps_hat` is the
-/// conditional prediction.
+/// conditional prediction (`cond` `[B, 1, D]`); grid `k`'s noise comes from `seeds[k]`
+/// alone, so its score does not depend on the batch it is in.
 pub fn rank_scores(
     prior: &Prior,
     x: &Tensor,
     cond: &Tensor,
     steps: &[usize],
     draws: usize,
-    seed: u64,
+    seeds: &[u64],
 ) -> Result<Vec<f64>> {
     let b = x.dim(0)?;
+    assert_eq!(seeds.len(), b, "one seed per grid");
+    let one = &x.dims()[1..];
+    let one = [&[1], one].concat();
     let mut acc = vec![0.0; b];
     let mut count = 0usize;
     for (k, &i) in steps.iter().enumerate() {
         let abar = prior.respaced.alphas_cumprod[i];
         for d in 0..draws {
-            let noise = seeded_noise(
-                x.dims(),
-                seed ^ ((k * 1009 + d) as u64).wrapping_mul(0x9E37_79B9),
-                DType::F32,
-                x.device(),
-            )?;
+            let salt = ((k * 1009 + d) as u64).wrapping_mul(0x9E37_79B9);
+            let noise = seeds
+                .iter()
+                .map(|&s| seeded_noise(&one, s ^ salt, DType::F32, x.device()))
+                .collect::<Result<Vec<_>>>()?;
+            let noise = Tensor::cat(&noise, 0)?;
             let x_t = prior.respaced.q_sample(x, i, &noise)?;
             let t = Tensor::full(prior.respaced.timesteps[i] as u32, b, x.device())?;
             let e = prior.unet.forward(&x_t, &t, cond)?;

@@ -16,7 +16,7 @@ use harness::placement::SignedDistance;
 use harness::pose::Pose;
 use harness::{Error, Result};
 
-use crate::diffusion::{seeded_noise, Guided, GUIDANCE};
+use crate::diffusion::{seeded_noise, Denoiser, Guided, GUIDANCE};
 use crate::fit::frame_centre;
 use crate::grid::{object_sdf_tensor, Normalisation, N_SCALE, SDF_RES};
 use crate::hand::{matrix_to_6d, rotation_6d};
@@ -44,6 +44,21 @@ pub struct SynthOptions {
     /// Where the prior runs, as [`crate::device`] names it (the refinement on the mesh
     /// is always on the CPU).
     pub device: String,
+    /// Grasps of an object synthesised together, in one batch through the prior
+    /// ([`default_batch`]). Each keeps its own seed, noise and steps, so a grasp is the
+    /// one it would be alone, up to the float rounding of the batched network.
+    pub batch: usize,
+}
+
+/// Grasps per batch on a device: 1 on the CPU (a batch buys nothing there: the shipped
+/// prior's pass costs about the same per sample at batch 1 and 5, and one grasp per core
+/// keeps every core busy), 8 on a GPU.
+pub fn default_batch(device: &str) -> usize {
+    if device == "cpu" {
+        1
+    } else {
+        8
+    }
 }
 
 impl Default for SynthOptions {
@@ -59,6 +74,7 @@ impl Default for SynthOptions {
             rank_steps: (0..100).collect(),
             rank_draws: 5,
             device: "cpu".into(),
+            batch: 1,
         }
     }
 }
@@ -157,13 +173,25 @@ pub struct SdsResult {
 }
 
 impl Prepared for PreparedObject<'_> {
-    fn grasp(&self, _index: usize, seed: u64, opts: &GenerateOptions) -> Result<GraspRecord> {
+    fn grasp(&self, index: usize, seed: u64, opts: &GenerateOptions) -> Result<GraspRecord> {
+        self.grasps(&[(index, seed)], opts)
+            .pop()
+            .expect("one result per grasp")
+    }
+
+    fn batch(&self) -> usize {
+        self.options.batch.max(1)
+    }
+
+    /// SDS and the ranking run the batch through the prior together; each grasp is then
+    /// refined alone (a failed refinement fails only its grasp).
+    fn grasps(&self, batch: &[(usize, u64)], opts: &GenerateOptions) -> Vec<Result<GraspRecord>> {
         if opts.side != Side::Right || opts.hand_model != "open" {
-            return Err(Error::input(
-                "the ghop generator makes right `open` hands (its prior was trained on them)",
-            ));
+            let e = "the ghop generator makes right `open` hands (its prior was trained on them)";
+            return batch.iter().map(|_| Err(Error::input(e))).collect();
         }
-        let run = || -> anyhow::Result<GraspRecord> {
+        let seeds: Vec<u64> = batch.iter().map(|&(_, s)| s).collect();
+        let together = || -> anyhow::Result<(Vec<SdsResult>, Vec<f64>)> {
             let sds = sds(
                 self.prior,
                 &self.sdf_u,
@@ -171,41 +199,60 @@ impl Prepared for PreparedObject<'_> {
                 &self.cond,
                 &self.uncond,
                 self.options,
-                seed,
+                &seeds,
             )?;
-            let x = grid_of(self.prior, &self.sdf_u, &self.norm, &sds)?;
-            let score = rank_scores(
+            let grids = sds
+                .iter()
+                .map(|s| grid_of(self.prior, &self.sdf_u, &self.norm, s))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            let cond = self.cond.repeat((seeds.len(), 1, 1))?;
+            let scores = rank_scores(
                 self.prior,
-                &x,
-                &self.cond,
+                &Tensor::cat(&grids, 0)?,
+                &cond,
                 &self.options.rank_steps,
                 self.options.rank_draws,
-                seed,
-            )?[0];
-            let (spec, refine) =
-                hand_in_object_frame(self.prior, &sds, &self.sdf, self.options.refine_steps)?;
-            Ok(GraspRecord {
-                schema: None,
-                id: String::new(),
-                object: String::new(),
-                method: String::new(),
-                seed: None,
-                hand: spec,
-                object_pose: None,
-                score: Some(score),
-                meta: Some(serde_json::json!({
-                    "prompt": self.prompt,
-                    "sds_iterations": self.options.iterations,
-                    "sds_loss_first": sds.loss_first,
-                    "sds_loss_last": sds.loss_last,
-                    "refine_steps": self.options.refine_steps,
-                    "refine_loss_first": refine.0,
-                    "refine_loss_last": refine.1,
-                    "score": "G-HOP ranking: mean 0.5 sum(((1 - abar)(eps_hat - eps))^2), lower is better",
-                })),
-            })
+                &seeds,
+            )?;
+            Ok((sds, scores))
         };
-        run().map_err(|e| Error::input(format!("{e:#}")))
+        let (sds, scores) = match together() {
+            Ok(r) => r,
+            Err(e) => {
+                let e = format!("{e:#}");
+                return batch.iter().map(|_| Err(Error::input(e.clone()))).collect();
+            }
+        };
+        sds.iter()
+            .zip(scores)
+            .map(|(s, score)| {
+                self.record(s, score)
+                    .map_err(|e| Error::input(format!("{e:#}")))
+            })
+            .collect()
+    }
+}
+
+impl PreparedObject<'_> {
+    /// The record of one SDS result with its ranking score, refined on the mesh.
+    fn record(&self, sds: &SdsResult, score: f64) -> anyhow::Result<GraspRecord> {
+        let (spec, refine) =
+            hand_in_object_frame(self.prior, sds, &self.sdf, self.options.refine_steps)?;
+        Ok(GraspRecord {
+            score: Some(score),
+            meta: Some(serde_json::json!({
+                "prompt": self.prompt,
+                "sds_iterations": self.options.iterations,
+                "sds_batch": self.batch(),
+                "sds_loss_first": sds.loss_first,
+                "sds_loss_last": sds.loss_last,
+                "refine_steps": self.options.refine_steps,
+                "refine_loss_first": refine.0,
+                "refine_loss_last": refine.1,
+                "score": "G-HOP ranking: mean 0.5 sum(((1 - abar)(eps_hat - eps))^2), lower is better",
+            })),
+            ..GraspRecord::generated(spec)
+        })
     }
 }
 
@@ -230,8 +277,9 @@ fn tensor_f32(v: &[f64], shape: &[usize], dev: &Device) -> candle_core::Result<T
     Tensor::from_vec(v.iter().map(|&x| x as f32).collect::<Vec<_>>(), shape, dev)
 }
 
-/// `[1, 4, 4]` object -> hand transform from the 6D rotation and the object centre's
-/// offset from the hand frame's centre (n-units): `t = c + 0.2 delta - R centre`.
+/// `[B, 4, 4]` object -> hand transforms from the 6D rotations `[B, 6]` and the object
+/// centre's offsets from the hand frame's centre `[B, 3]` (n-units):
+/// `t = c + 0.2 delta - R centre`.
 fn object_to_hand(
     r6: &Tensor,
     delta: &Tensor,
@@ -239,16 +287,32 @@ fn object_to_hand(
     c: Vec3,
 ) -> candle_core::Result<Tensor> {
     let dev = r6.device();
-    let r = rotation_6d(r6)?; // [1, 3, 3]
+    let b = r6.dim(0)?;
+    let r = rotation_6d(r6)?; // [B, 3, 3]
     let centre_t = tensor_f32(&centre, &[1, 3, 1], dev)?;
     let c_t = tensor_f32(&c, &[1, 3, 1], dev)?;
-    let t = ((c_t + delta.reshape((1, 3, 1))?.affine(N_SCALE, 0.0)?)? - r.matmul(&centre_t)?)?;
+    let t = (delta
+        .reshape((b, 3, 1))?
+        .affine(N_SCALE, 0.0)?
+        .broadcast_add(&c_t)?
+        - r.broadcast_matmul(&centre_t)?)?;
     let top = Tensor::cat(&[&r, &t], 2)?;
-    let bottom = Tensor::new(&[[[0f32, 0.0, 0.0, 1.0]]], dev)?;
+    let bottom = Tensor::new(&[[[0f32, 0.0, 0.0, 1.0]]], dev)?.repeat((b, 1, 1))?;
     Tensor::cat(&[&top, &bottom], 1)
 }
 
-/// Score distillation from a seeded start (GHOP.md's initialisation and loop).
+/// One sample's SDS state: its generator (its own draws, in the order a lone run makes
+/// them) and its loss trace's ends.
+struct Sample {
+    rng: Rng,
+    loss_first: f64,
+    loss_last: f64,
+}
+
+/// Score distillation from seeded starts, one per seed (GHOP.md's initialisation and
+/// loop), through the prior as one batch. The loss is the sum of the samples' own SDS
+/// losses (each with its own respaced step, noise and weight), so each sample's
+/// gradient is the one it would have alone; AdamW acts element by element.
 pub fn sds(
     prior: &Prior,
     sdf_u: &Tensor,
@@ -256,15 +320,26 @@ pub fn sds(
     cond: &Tensor,
     uncond: &Tensor,
     o: &SynthOptions,
-    seed: u64,
-) -> anyhow::Result<SdsResult> {
+    seeds: &[u64],
+) -> anyhow::Result<Vec<SdsResult>> {
     let dev = &prior.device;
-    let mut rng = Rng::new(seed);
-    let r0 = rng.rotation();
-    let d0: Vec<f64> = (0..3).map(|_| rng.range(-0.25, 0.25)).collect();
-    let r6 = Var::from_tensor(&tensor_f32(&matrix_to_6d(&r0), &[1, 6], dev)?)?;
-    let delta = Var::from_tensor(&tensor_f32(&d0, &[1, 3], dev)?)?;
-    let theta = Var::from_tensor(&prior.hand.mean_pose().unsqueeze(0)?)?;
+    let b = seeds.len();
+    let mut samples: Vec<Sample> = seeds
+        .iter()
+        .map(|&s| Sample {
+            rng: Rng::new(s),
+            loss_first: f64::NAN,
+            loss_last: f64::NAN,
+        })
+        .collect();
+    let (mut r6s, mut ds) = (Vec::with_capacity(6 * b), Vec::with_capacity(3 * b));
+    for s in &mut samples {
+        r6s.extend(matrix_to_6d(&s.rng.rotation()));
+        ds.extend((0..3).map(|_| s.rng.range(-0.25, 0.25)));
+    }
+    let r6 = Var::from_tensor(&tensor_f32(&r6s, &[b, 6], dev)?)?;
+    let delta = Var::from_tensor(&tensor_f32(&ds, &[b, 3], dev)?)?;
+    let theta = Var::from_tensor(&prior.hand.mean_pose().unsqueeze(0)?.repeat((b, 1))?)?;
     let mut opt = AdamW::new(
         vec![r6.clone(), delta.clone(), theta.clone()],
         ParamsAdamW {
@@ -276,7 +351,8 @@ pub fn sds(
     let c = frame_centre(&prior.hand);
     let first = prior.first_stage();
     let oc = prior.cfg.object_channels();
-    let (mut loss_first, mut loss_last) = (f64::NAN, f64::NAN);
+    let (cond, uncond) = (cond.repeat((b, 1, 1))?, uncond.repeat((b, 1, 1))?);
+    let sched = &prior.respaced;
     for it in 0..o.iterations {
         let frac = it as f64 / o.iterations.max(1) as f64;
         opt.set_learning_rate(
@@ -292,36 +368,54 @@ pub fn sds(
             &m,
             theta.as_tensor(),
         )?;
-        let min_obj = f64::from(x.narrow(1, 0, oc)?.min_all()?.to_scalar::<f32>()?);
-        let hi = max_step(min_obj).max(o.min_step);
-        let i = o.min_step + rng.below(hi - o.min_step + 1);
-        let noise = seeded_noise(x.dims(), rng.next_u64(), DType::F32, dev)?;
+        let min_obj = x
+            .narrow(1, 0, oc)?
+            .flatten_from(1)?
+            .min(1)?
+            .to_vec1::<f32>()?;
         let xd = x.detach();
-        let x_t = prior.respaced.q_sample(&xd, i, &noise)?;
-        let eps = prior.guided_eps_at(&x_t, i, cond, uncond, o.guidance, &o.guided)?;
-        let x0 = prior
-            .respaced
-            .x0_from_eps(&x_t, i, &eps)?
-            .clamp(-1.0, 1.0)?;
-        let loss = sds_loss(&x, &x0, prior.respaced.alphas_cumprod[i], oc)?;
-        let l = f64::from(loss.to_scalar::<f32>()?);
-        if it == 0 {
-            loss_first = l;
+        let (mut steps, mut x_t) = (Vec::with_capacity(b), Vec::with_capacity(b));
+        for (k, s) in samples.iter_mut().enumerate() {
+            let hi = max_step(f64::from(min_obj[k])).max(o.min_step);
+            let i = o.min_step + s.rng.below(hi - o.min_step + 1);
+            let xk = xd.narrow(0, k, 1)?;
+            let noise = seeded_noise(xk.dims(), s.rng.next_u64(), DType::F32, dev)?;
+            x_t.push(sched.q_sample(&xk, i, &noise)?);
+            steps.push(i);
         }
-        loss_last = l;
+        let x_t = Tensor::cat(&x_t, 0)?;
+        let t: Vec<u32> = steps.iter().map(|&i| sched.timesteps[i] as u32).collect();
+        let t = Tensor::new(t.as_slice(), dev)?;
+        let eps = prior.guided_eps(&x_t, &t, &cond, &uncond, o.guidance, &o.guided)?;
+        let mut loss = Tensor::zeros((), DType::F32, dev)?;
+        for (k, &i) in steps.iter().enumerate() {
+            let x0 = sched
+                .x0_from_eps(&x_t.narrow(0, k, 1)?, i, &eps.narrow(0, k, 1)?)?
+                .clamp(-1.0, 1.0)?;
+            let lk = sds_loss(&x.narrow(0, k, 1)?, &x0, sched.alphas_cumprod[i], oc)?;
+            let l = f64::from(lk.to_scalar::<f32>()?);
+            let s = &mut samples[k];
+            if it == 0 {
+                s.loss_first = l;
+            }
+            s.loss_last = l;
+            loss = (loss + lk)?;
+        }
         opt.backward_step(&loss)?;
     }
-    let rotation = rotation_of(r6.as_tensor())?;
-    let m = object_to_hand(r6.as_tensor(), delta.as_tensor(), norm.centre, c)?
-        .squeeze(0)?
-        .to_vec2::<f32>()?;
-    Ok(SdsResult {
-        rotation,
-        translation: [0, 1, 2].map(|k| f64::from(m[k][3])),
-        articulation: values(theta.as_tensor())?,
-        loss_first,
-        loss_last,
-    })
+    let m = object_to_hand(r6.as_tensor(), delta.as_tensor(), norm.centre, c)?;
+    let mut out = Vec::with_capacity(b);
+    for (k, s) in samples.iter().enumerate() {
+        let mk = m.get(k)?.to_vec2::<f32>()?;
+        out.push(SdsResult {
+            rotation: rotation_of(&r6.as_tensor().narrow(0, k, 1)?)?,
+            translation: [0, 1, 2].map(|j| f64::from(mk[j][3])),
+            articulation: values(&theta.as_tensor().get(k)?)?,
+            loss_first: s.loss_first,
+            loss_last: s.loss_last,
+        });
+    }
+    Ok(out)
 }
 
 /// The interaction grid `[1, C, 16^3]` of an SDS result.

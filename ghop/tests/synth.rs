@@ -7,7 +7,7 @@ use ghop::diffusion::{seeded_noise, Guided};
 use ghop::grid::{object_sdf_tensor, SDF_RES};
 use ghop::interaction;
 use ghop::prior::{max_step, rank_scores, sds_loss, Prior};
-use ghop::synth::{hand_in_object_frame, SdsResult};
+use ghop::synth::{grid_of, hand_in_object_frame, sds, SdsResult, SynthOptions};
 use harness::grasp::{GraspRecord, HandSpec};
 use harness::hand::mano::Side;
 use harness::mesh::Mesh;
@@ -294,7 +294,7 @@ fn ranking_puts_a_penetrating_grasp_below_good_ones() {
         let (m, art) = record_pose(&heuristic_grasp(&mesh, seed), p).unwrap();
         let x =
             interaction::build(&p.cfg, &p.first_stage(), &p.hand, &sdf_u, &norm, &m, &art).unwrap();
-        good.push(rank_scores(p, &x, &cond, &steps, 2, 9).unwrap()[0]);
+        good.push(rank_scores(p, &x, &cond, &steps, 2, &[9]).unwrap()[0]);
     }
     // The same hand with the object moved onto its palm centre: deep penetration.
     let (m, art) = record_pose(&heuristic_grasp(&mesh, 1), p).unwrap();
@@ -314,7 +314,7 @@ fn ranking_puts_a_penetrating_grasp_below_good_ones() {
         &art,
     )
     .unwrap();
-    let bad = rank_scores(p, &x_bad, &cond, &steps, 2, 9).unwrap()[0];
+    let bad = rank_scores(p, &x_bad, &cond, &steps, 2, &[9]).unwrap()[0];
     eprintln!("scores: good {good:?}, penetrating {bad}");
     assert!(
         good.iter().all(|g| *g < bad),
@@ -351,4 +351,68 @@ fn dataset_grids_leave_out_records_they_cannot_use() {
         err.contains("all 1 left out") && err.contains("`left`"),
         "{err}"
     );
+}
+
+/// Several grasps in one batch: each is the grasp its seed makes alone (its own start,
+/// respaced steps and noise in SDS, its own ranking draws), up to the float rounding of
+/// the batched network; and the seeds do give different grasps.
+#[test]
+fn a_batch_gives_each_grasp_its_lone_result() {
+    let p = prior();
+    let mesh = sphere();
+    let (sdf_u, norm) = object_sdf_tensor(&mesh, SDF_RES, &Device::Cpu).unwrap();
+    let cond = p
+        .context(&["an image of a hand grasping a ball".to_string()])
+        .unwrap();
+    let uncond = p.context(&[String::new()]).unwrap();
+    let o = SynthOptions {
+        iterations: 5,
+        ..SynthOptions::default()
+    };
+    let seeds = [11u64, 12, 13];
+    let run = |seeds: &[u64]| sds(p, &sdf_u, &norm, &cond, &uncond, &o, seeds).unwrap();
+    let together = run(&seeds);
+    assert_eq!(together.len(), 3);
+    let close = |a: &[f64], b: &[f64], what: &str| {
+        for (x, y) in a.iter().zip(b) {
+            assert!((x - y).abs() < 1e-4, "{what}: {a:?} vs {b:?}");
+        }
+    };
+    let grid = |s: &SdsResult| grid_of(p, &sdf_u, &norm, s).unwrap();
+    let steps = [10usize, 60];
+    let batch_scores = rank_scores(
+        p,
+        &Tensor::cat(&together.iter().map(grid).collect::<Vec<_>>(), 0).unwrap(),
+        &cond.repeat((3, 1, 1)).unwrap(),
+        &steps,
+        2,
+        &seeds,
+    )
+    .unwrap();
+    for (k, &seed) in seeds.iter().enumerate() {
+        let alone = run(&[seed]).pop().unwrap();
+        let b = &together[k];
+        close(&b.translation, &alone.translation, "translation");
+        close(
+            b.rotation.as_flattened(),
+            alone.rotation.as_flattened(),
+            "rotation",
+        );
+        close(&b.articulation, &alone.articulation, "articulation");
+        close(
+            &[b.loss_first, b.loss_last],
+            &[alone.loss_first, alone.loss_last],
+            "loss",
+        );
+        let score = rank_scores(p, &grid(&alone), &cond, &steps, 2, &[seed]).unwrap()[0];
+        assert!(
+            (batch_scores[k] - score).abs() < 1e-4 * score.abs(),
+            "score {} vs {score}",
+            batch_scores[k]
+        );
+    }
+    let moved = (0..3)
+        .map(|i| (together[0].translation[i] - together[1].translation[i]).abs())
+        .fold(0.0, f64::max);
+    assert!(moved > 1e-3, "seeds 11 and 12 start apart: {moved} m");
 }

@@ -71,6 +71,21 @@ pub trait Prepared: Send + Sync {
     /// The `index`-th grasp with its own seed; the record's id, object, method and seed
     /// are set by the caller.
     fn grasp(&self, index: usize, seed: u64, opts: &GenerateOptions) -> Result<GraspRecord>;
+
+    /// How many grasps [`Prepared::grasps`] takes at once (1: one at a time). A batch is
+    /// a run of consecutive indices, so its makeup does not depend on the thread count.
+    fn batch(&self) -> usize {
+        1
+    }
+
+    /// Several grasps at once, `(index, seed)` each, in order (a generator that batches
+    /// them on its device overrides this); one result per grasp.
+    fn grasps(&self, batch: &[(usize, u64)], opts: &GenerateOptions) -> Vec<Result<GraspRecord>> {
+        batch
+            .iter()
+            .map(|&(k, seed)| self.grasp(k, seed, opts))
+            .collect()
+    }
 }
 
 /// Generators by name.
@@ -205,7 +220,8 @@ pub fn generate_file(
     Ok(report)
 }
 
-/// One object's grasps, in index order (computed in parallel).
+/// One object's grasps, in index order (batches of [`Prepared::batch`] consecutive
+/// indices, computed in parallel).
 fn object_grasps(
     generator: &dyn GraspGenerator,
     spec: &ObjectSpec,
@@ -213,19 +229,29 @@ fn object_grasps(
 ) -> Result<Vec<Result<GraspRecord>>> {
     let mesh = spec.load()?;
     let prepared = generator.prepare(&Target { spec, mesh: &mesh })?;
-    Ok((0..opts.n)
-        .into_par_iter()
-        .map(|k| {
-            let seed = grasp_seed(opts.seed, &spec.id, k);
-            let mut rec = prepared.grasp(k, seed, opts)?;
-            rec.schema = Some(crate::grasp::GRASP_SCHEMA.into());
-            rec.id = format!("{}/{}/{k:04}", spec.id, generator.name());
-            rec.object = spec.id.clone();
-            rec.method = generator.name().into();
-            rec.seed = Some(seed);
-            Ok(rec)
+    let seeds: Vec<(usize, u64)> = (0..opts.n)
+        .map(|k| (k, grasp_seed(opts.seed, &spec.id, k)))
+        .collect();
+    let batches: Vec<Vec<Result<GraspRecord>>> = seeds
+        .par_chunks(prepared.batch().max(1))
+        .map(|batch| {
+            let recs = prepared.grasps(batch, opts);
+            assert_eq!(recs.len(), batch.len(), "one result per grasp of a batch");
+            recs.into_iter()
+                .zip(batch)
+                .map(|(rec, &(k, seed))| {
+                    let mut rec = rec?;
+                    rec.schema = Some(crate::grasp::GRASP_SCHEMA.into());
+                    rec.id = format!("{}/{}/{k:04}", spec.id, generator.name());
+                    rec.object = spec.id.clone();
+                    rec.method = generator.name().into();
+                    rec.seed = Some(seed);
+                    Ok(rec)
+                })
+                .collect()
         })
-        .collect())
+        .collect();
+    Ok(batches.into_iter().flatten().collect())
 }
 
 /// Objects with all `n` grasps of `method` already in `path`; a torn last line (an
@@ -285,4 +311,106 @@ fn complete_objects(path: &Path, method: &str, n: usize) -> Result<BTreeSet<Stri
         }
     }
     Ok(counts.into_keys().collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grasp::HandSpec;
+    use crate::pipeline::Quiet;
+
+    /// Makes grasps in batches of 2, writing each batch's indices into its records; the
+    /// grasp of index 3 fails.
+    struct Batches;
+
+    struct Ready;
+
+    impl GraspGenerator for Batches {
+        fn name(&self) -> &'static str {
+            "batches"
+        }
+        fn summary(&self) -> &'static str {
+            "test"
+        }
+        fn needs(&self) -> &'static str {
+            "nothing"
+        }
+        fn prepare(&self, _: &Target) -> Result<Box<dyn Prepared + '_>> {
+            Ok(Box::new(Ready))
+        }
+    }
+
+    impl Prepared for Ready {
+        fn grasp(&self, k: usize, s: u64, o: &GenerateOptions) -> Result<GraspRecord> {
+            self.grasps(&[(k, s)], o).pop().unwrap()
+        }
+        fn batch(&self) -> usize {
+            2
+        }
+        fn grasps(&self, b: &[(usize, u64)], _: &GenerateOptions) -> Vec<Result<GraspRecord>> {
+            let members: Vec<usize> = b.iter().map(|&(k, _)| k).collect();
+            b.iter()
+                .map(|&(k, seed)| {
+                    if k == 3 {
+                        return Err(Error::input("index 3 fails"));
+                    }
+                    Ok(GraspRecord {
+                        seed: Some(seed),
+                        score: Some(k as f64),
+                        meta: Some(serde_json::json!({ "batch": members })),
+                        ..GraspRecord::generated(HandSpec::default())
+                    })
+                })
+                .collect()
+        }
+    }
+
+    /// Batches are runs of consecutive indices whatever the thread count; records come
+    /// out in index order with the seeds of their indices; a failed grasp fails alone.
+    #[test]
+    fn batches_are_consecutive_indices_in_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let objects = ObjectSet::from_meshes(
+            "one",
+            vec![("box".into(), crate::primitives::cuboid([0.05; 3]))],
+        )
+        .unwrap();
+        let mut texts = Vec::new();
+        for threads in [1, 3] {
+            let out = dir.path().join(format!("{threads}.jsonl"));
+            let opts = GenerateOptions {
+                n: 5,
+                threads,
+                ..GenerateOptions::default()
+            };
+            let rep = generate_file(&Batches, &objects, &opts, &out, &Quiet).unwrap();
+            assert_eq!((rep.written, rep.failures.len()), (4, 1));
+            assert_eq!(rep.failures[0].0, "box/batches/0003");
+            let text = std::fs::read_to_string(&out).unwrap();
+            let recs: Vec<GraspRecord> = text
+                .lines()
+                .map(|l| serde_json::from_str(l).unwrap())
+                .collect();
+            let got: Vec<(f64, serde_json::Value)> = recs
+                .iter()
+                .map(|r| (r.score.unwrap(), r.meta.clone().unwrap()["batch"].clone()))
+                .collect();
+            let want = [
+                (0, vec![0, 1]),
+                (1, vec![0, 1]),
+                (2, vec![2, 3]),
+                (4, vec![4]),
+            ];
+            for ((s, b), (k, members)) in got.iter().zip(&want) {
+                assert_eq!((*s, b), (*k as f64, &serde_json::json!(members)));
+            }
+            for r in &recs {
+                let k = r.score.unwrap() as usize;
+                assert_eq!(r.seed, Some(grasp_seed(0, "box", k)));
+                assert_eq!(r.id, format!("box/batches/{k:04}"));
+            }
+            texts.push(text);
+        }
+        assert_eq!(texts[0], texts[1]);
+    }
 }

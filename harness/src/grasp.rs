@@ -123,6 +123,22 @@ impl PoseSpec {
 }
 
 impl GraspRecord {
+    /// A record as a generator returns it: its hand, the rest empty, for
+    /// [`crate::generate::generate_file`] to fill in (id, object, method, seed, schema).
+    pub fn generated(hand: HandSpec) -> GraspRecord {
+        GraspRecord {
+            schema: None,
+            id: String::new(),
+            object: String::new(),
+            method: String::new(),
+            seed: None,
+            hand,
+            object_pose: None,
+            score: None,
+            meta: None,
+        }
+    }
+
     pub fn pose(&self) -> std::result::Result<Pose, String> {
         self.object_pose
             .as_ref()
