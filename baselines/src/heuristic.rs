@@ -249,7 +249,7 @@ impl HandFrame {
                 }
                 .into(),
             ),
-            global_orient: Some(axis_angle(&cfg.rotation).to_vec()),
+            global_orient: Some(Pose::axis_angle_from_rotation(&cfg.rotation).to_vec()),
             hand_pose: Some(pose),
             transl: Some(cfg.transl.to_vec()),
             flat_hand_mean: Some(true),
@@ -832,55 +832,6 @@ pub fn record(
         meta: Some(meta),
         ..GraspRecord::generated(hand.spec(cfg, model))
     })
-}
-
-/// Axis-angle of a rotation matrix, through its quaternion (stable near pi).
-pub fn axis_angle(r: &Mat3) -> Vec3 {
-    let tr = r[0][0] + r[1][1] + r[2][2];
-    let (w, x, y, z) = if tr > 0.0 {
-        let s = (tr + 1.0).sqrt() * 2.0;
-        (
-            0.25 * s,
-            (r[2][1] - r[1][2]) / s,
-            (r[0][2] - r[2][0]) / s,
-            (r[1][0] - r[0][1]) / s,
-        )
-    } else if r[0][0] > r[1][1] && r[0][0] > r[2][2] {
-        let s = (1.0 + r[0][0] - r[1][1] - r[2][2]).sqrt() * 2.0;
-        (
-            (r[2][1] - r[1][2]) / s,
-            0.25 * s,
-            (r[0][1] + r[1][0]) / s,
-            (r[0][2] + r[2][0]) / s,
-        )
-    } else if r[1][1] > r[2][2] {
-        let s = (1.0 + r[1][1] - r[0][0] - r[2][2]).sqrt() * 2.0;
-        (
-            (r[0][2] - r[2][0]) / s,
-            (r[0][1] + r[1][0]) / s,
-            0.25 * s,
-            (r[1][2] + r[2][1]) / s,
-        )
-    } else {
-        let s = (1.0 + r[2][2] - r[0][0] - r[1][1]).sqrt() * 2.0;
-        (
-            (r[1][0] - r[0][1]) / s,
-            (r[0][2] + r[2][0]) / s,
-            (r[1][2] + r[2][1]) / s,
-            0.25 * s,
-        )
-    };
-    let (w, v) = if w < 0.0 {
-        (-w, [-x, -y, -z])
-    } else {
-        (w, [x, y, z])
-    };
-    let s = norm(v);
-    if s < 1e-12 {
-        return scale(v, 2.0);
-    }
-    let angle = 2.0 * s.atan2(w);
-    scale(v, angle / s)
 }
 
 /// Eigenvectors of a symmetric 3x3 matrix, largest eigenvalue first (Jacobi sweeps).

@@ -9,7 +9,7 @@ use baselines::adapters::gf::GraspingField;
 use std::sync::Arc;
 
 use baselines::adapters::grasptta::{GraspTta, CAM_EXTR};
-use baselines::adapters::mano::{axis_angle, pca_to_axis_angle};
+use baselines::adapters::mano::pca_to_axis_angle;
 use baselines::adapters::{adapter, adapters, Adapter, ImportOptions};
 use common::mano_fixture;
 use common::{mat_vec, max_diff, octahedron, opts, write, M3};
@@ -444,7 +444,7 @@ fn axis_angle_inverts_rodrigues_near_pi() {
         let aa: Vec3 = std::array::from_fn(|_| (rng.next() - 0.5) * 7.0);
         let r = Pose::rotation_from_axis_angle(aa);
         let r = if k % 2 == 0 { matmul(&CAM_EXTR, &r) } else { r };
-        let back = Pose::rotation_from_axis_angle(axis_angle(&r));
+        let back = Pose::rotation_from_axis_angle(Pose::axis_angle_from_rotation(&r));
         let d = (0..3)
             .flat_map(|i| (0..3).map(move |j| (i, j)))
             .map(|(i, j)| (r[i][j] - back[i][j]).abs())
@@ -452,9 +452,12 @@ fn axis_angle_inverts_rodrigues_near_pi() {
         assert!(d < 1e-12, "{k}: {d}");
     }
     // Exactly pi, and the identity.
-    let back = Pose::rotation_from_axis_angle(axis_angle(&CAM_EXTR));
+    let back = Pose::rotation_from_axis_angle(Pose::axis_angle_from_rotation(&CAM_EXTR));
     assert!((0..3).all(|i| (0..3).all(|j| (back[i][j] - CAM_EXTR[i][j]).abs() < 1e-12)));
-    assert_eq!(axis_angle(&Pose::IDENTITY.rotation), [0.0; 3]);
+    assert_eq!(
+        Pose::axis_angle_from_rotation(&Pose::IDENTITY.rotation),
+        [0.0; 3]
+    );
 }
 
 // ---------------------------------------------------------------- Grasping Field

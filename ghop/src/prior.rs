@@ -288,7 +288,8 @@ impl Denoiser<Tensor> for Prior {
         self.unet.forward(x, t, cond)
     }
 
-    /// Conditional and unconditional in one batch of 2B (the UNet is not differentiated:
+    /// Conditional and unconditional in one batch of 2B, sharing the layers before the
+    /// context's first use ([`UNet3d::forward_pair`]; the UNet is not differentiated:
     /// detached).
     fn guided_eps(
         &self,
@@ -300,10 +301,7 @@ impl Denoiser<Tensor> for Prior {
         guided: &Guided,
     ) -> Result<Tensor> {
         let b = x.dim(0)?;
-        let xx = Tensor::cat(&[x, x], 0)?;
-        let tt = Tensor::cat(&[t, t], 0)?;
-        let cc = Tensor::cat(&[cond, uncond], 0)?;
-        let e = self.unet.forward(&xx, &tt, &cc)?.detach();
+        let e = self.unet.forward_pair(x, t, cond, uncond)?.detach();
         guide(&e.narrow(0, 0, b)?, &e.narrow(0, b, b)?, scale, guided)
     }
 }

@@ -4,7 +4,6 @@
 
 use std::sync::OnceLock;
 
-use baselines::heuristic::axis_angle;
 use baselines::random::Rng;
 use candle_core::{DType, Device, Tensor, Var};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
@@ -561,7 +560,7 @@ pub fn hand_in_object_frame(
     let spec = HandSpec {
         model: "open".into(),
         side: Some("right".into()),
-        global_orient: Some(axis_angle(&r).to_vec()),
+        global_orient: Some(Pose::axis_angle_from_rotation(&r).to_vec()),
         hand_pose: Some(articulation),
         transl: Some(transl.to_vec()),
         flat_hand_mean: Some(true),

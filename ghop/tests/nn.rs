@@ -134,25 +134,31 @@ fn official_vqvae_matches_reference_names_shapes_and_size() {
     );
 }
 
-#[test]
-fn small_unet_forward_shape_and_finite() {
-    let cfg = UNetConfig::small();
+/// A freshly built UNet of `cfg` with its zero-initialised output layers set to small
+/// random weights, so that a check sees the whole network (a fresh UNet outputs zero).
+fn live_unet(cfg: &UNetConfig) -> (VarMap, UNet3d) {
     let dev = Device::Cpu;
     let varmap = VarMap::new();
     let vb = VarBuilder::from_varmap(&varmap, DType::F32, &dev);
-    let unet = UNet3d::new(&cfg, vb).unwrap();
-    eprintln!("small UNet: {} parameters", total_parameters(&varmap));
-    // Make the zero-initialised output layers non-zero so that the check sees the whole
-    // network (a freshly built UNet outputs exactly zero).
+    let unet = UNet3d::new(cfg, vb).unwrap();
     for (name, var) in varmap.data().lock().unwrap().iter() {
         if name.ends_with("out_layers.3.weight")
             || name.ends_with("proj_out.weight")
             || name == "out.2.weight"
         {
-            let r = Tensor::randn(0f32, 0.05, var.shape(), &dev).unwrap();
-            var.set(&r).unwrap();
+            var.set(&Tensor::randn(0f32, 0.05, var.shape(), &dev).unwrap())
+                .unwrap();
         }
     }
+    (varmap, unet)
+}
+
+#[test]
+fn small_unet_forward_shape_and_finite() {
+    let cfg = UNetConfig::small();
+    let dev = Device::Cpu;
+    let (varmap, unet) = live_unet(&cfg);
+    eprintln!("small UNet: {} parameters", total_parameters(&varmap));
     let x = Tensor::randn(0f32, 1.0, (1, cfg.in_channels, 16, 16, 16), &dev).unwrap();
     let t = Tensor::new(&[500u32], &dev).unwrap();
     let ctx = Tensor::randn(0f32, 1.0, (1, 1, cfg.context_dim), &dev).unwrap();
@@ -288,18 +294,7 @@ fn small_unet_gradients_reach_the_transformer_and_resblocks() {
     // candle-nn's fused layer norm and softmax have no backward pass; ours must.
     let cfg = UNetConfig::small();
     let dev = Device::Cpu;
-    let varmap = VarMap::new();
-    let vb = VarBuilder::from_varmap(&varmap, DType::F32, &dev);
-    let unet = UNet3d::new(&cfg, vb).unwrap();
-    for (name, var) in varmap.data().lock().unwrap().iter() {
-        if name.ends_with("out_layers.3.weight")
-            || name.ends_with("proj_out.weight")
-            || name == "out.2.weight"
-        {
-            var.set(&Tensor::randn(0f32, 0.05, var.shape(), &dev).unwrap())
-                .unwrap();
-        }
-    }
+    let (varmap, unet) = live_unet(&cfg);
     let x = Tensor::randn(0f32, 1.0, (2, cfg.in_channels, 16, 16, 16), &dev).unwrap();
     let t = Tensor::new(&[3f32, 700.0], &dev).unwrap();
     let ctx = Tensor::randn(0f32, 1.0, (2, 1, cfg.context_dim), &dev).unwrap();
@@ -503,5 +498,57 @@ fn inference_kernels_match_the_trainable_network() {
     assert!(scale > 0.1, "{scale}");
     for (i, (p, q)) in a.iter().zip(&b).enumerate() {
         assert!((p - q).abs() < 1e-4 * (1.0 + scale), "[{i}]: {p} vs {q}");
+    }
+}
+
+/// The guided pair (layers before the first cross-attention run once) gives what the
+/// network gives on the doubled batch: on the shipped prior (attention at 8^3 only,
+/// split in the third input block) and on a small UNet with attention at every level
+/// (split in the first residual block's sequence, on an 8^3 grid), at batch 2 with two
+/// timesteps.
+#[test]
+fn guided_pair_matches_the_doubled_batch() {
+    let dev = Device::Cpu;
+    let prior = ghop::prior::Prior::shipped(&dev).unwrap();
+    let mut everywhere = UNetConfig::small();
+    everywhere.attention_resolutions = vec![1, 2];
+    everywhere.grid_size = 8; // 512 tokens at the first level, not 4,096
+    let (_, dense) = live_unet(&everywhere);
+    for unet in [&prior.unet, &dense] {
+        let u = unet.config();
+        let s = u.grid_size;
+        let n = 2 * u.in_channels * s.pow(3);
+        let x: Vec<f32> = (0..n).map(|i| (i as f32 * 0.017).cos()).collect();
+        let x = Tensor::from_vec(x, (2, u.in_channels, s, s, s), &dev).unwrap();
+        let t = Tensor::new(&[40u32, 700], &dev).unwrap();
+        let ctx = |seed: f32| {
+            let v: Vec<f32> = (0..2 * u.context_dim)
+                .map(|i| (i as f32 * seed).sin())
+                .collect();
+            Tensor::from_vec(v, (2, 1, u.context_dim), &dev).unwrap()
+        };
+        let (cond, uncond) = (ctx(0.31), ctx(0.07));
+        let pair = unet.forward_pair(&x, &t, &cond, &uncond).unwrap();
+        let both = unet
+            .forward(
+                &Tensor::cat(&[&x, &x], 0).unwrap(),
+                &Tensor::cat(&[&t, &t], 0).unwrap(),
+                &Tensor::cat(&[&cond, &uncond], 0).unwrap(),
+            )
+            .unwrap();
+        assert_eq!(pair.dims(), both.dims());
+        let a: Vec<f32> = pair.flatten_all().unwrap().to_vec1().unwrap();
+        let b: Vec<f32> = both.flatten_all().unwrap().to_vec1().unwrap();
+        let scale = b.iter().fold(0f32, |m, v| m.max(v.abs()));
+        assert!(scale > 0.01, "{scale}");
+        for (i, (p, q)) in a.iter().zip(&b).enumerate() {
+            assert!((p - q).abs() < 1e-5 * (1.0 + scale), "[{i}]: {p} vs {q}");
+        }
+        // The halves differ: the context matters, so the split came before its use.
+        let half = a.len() / 2;
+        let gap = (0..half)
+            .map(|i| (a[i] - a[half + i]).abs())
+            .fold(0f32, f32::max);
+        assert!(gap > 1e-4, "cond and uncond halves equal: {gap}");
     }
 }

@@ -105,7 +105,7 @@ fn mano_records_with_an_object_pose_give_the_same_grid() {
         .collect();
     let mut moved = rec.clone();
     moved.hand.model = "mano".into();
-    moved.hand.global_orient = Some(baselines::heuristic::axis_angle(&gr).to_vec());
+    moved.hand.global_orient = Some(harness::pose::Pose::axis_angle_from_rotation(&gr).to_vec());
     moved.hand.transl = Some(t2);
     moved.object_pose = Some(
         serde_json::from_value(serde_json::json!({

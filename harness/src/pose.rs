@@ -53,6 +53,57 @@ impl Pose {
         self.rotate_inverse(crate::mesh::sub(p, self.translation))
     }
 
+    /// The axis-angle of a rotation matrix (the inverse of
+    /// [`Pose::rotation_from_axis_angle`]), through its quaternion: stable near pi, and
+    /// first order near the identity.
+    pub fn axis_angle_from_rotation(r: &[[f64; 3]; 3]) -> Vec3 {
+        let tr = r[0][0] + r[1][1] + r[2][2];
+        let (w, x, y, z) = if tr > 0.0 {
+            let s = (tr + 1.0).sqrt() * 2.0;
+            (
+                0.25 * s,
+                (r[2][1] - r[1][2]) / s,
+                (r[0][2] - r[2][0]) / s,
+                (r[1][0] - r[0][1]) / s,
+            )
+        } else if r[0][0] > r[1][1] && r[0][0] > r[2][2] {
+            let s = (1.0 + r[0][0] - r[1][1] - r[2][2]).sqrt() * 2.0;
+            (
+                (r[2][1] - r[1][2]) / s,
+                0.25 * s,
+                (r[0][1] + r[1][0]) / s,
+                (r[0][2] + r[2][0]) / s,
+            )
+        } else if r[1][1] > r[2][2] {
+            let s = (1.0 + r[1][1] - r[0][0] - r[2][2]).sqrt() * 2.0;
+            (
+                (r[0][2] - r[2][0]) / s,
+                (r[0][1] + r[1][0]) / s,
+                0.25 * s,
+                (r[1][2] + r[2][1]) / s,
+            )
+        } else {
+            let s = (1.0 + r[2][2] - r[0][0] - r[1][1]).sqrt() * 2.0;
+            (
+                (r[1][0] - r[0][1]) / s,
+                (r[0][2] + r[2][0]) / s,
+                (r[1][2] + r[2][1]) / s,
+                0.25 * s,
+            )
+        };
+        let (w, v) = if w < 0.0 {
+            (-w, [-x, -y, -z])
+        } else {
+            (w, [x, y, z])
+        };
+        let s = norm(v);
+        if s < 1e-12 {
+            return scale(v, 2.0);
+        }
+        let angle = 2.0 * s.atan2(w);
+        scale(v, angle / s)
+    }
+
     /// Rodrigues' formula; `aa` is the rotation axis scaled by the angle (radians).
     pub fn rotation_from_axis_angle(aa: Vec3) -> [[f64; 3]; 3] {
         let theta = norm(aa);

@@ -79,52 +79,12 @@ pub fn move_hand(
         root[1] + transl[1],
         root[2] + transl[2],
     ]);
-    (axis_angle(&r), std::array::from_fn(|i| p[i] - root[i]))
+    (
+        Pose::axis_angle_from_rotation(&r),
+        std::array::from_fn(|i| p[i] - root[i]),
+    )
 }
 
 pub fn matmul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
     std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
-}
-
-/// A rotation matrix's axis-angle vector, through the quaternion (Shepperd's method), so
-/// angles near pi keep full precision.
-pub fn axis_angle(r: &[[f64; 3]; 3]) -> [f64; 3] {
-    let tr = r[0][0] + r[1][1] + r[2][2];
-    let (w, x, y, z);
-    if tr >= r[0][0].max(r[1][1]).max(r[2][2]) {
-        let s = (1.0 + tr).sqrt() * 2.0;
-        w = s / 4.0;
-        x = (r[2][1] - r[1][2]) / s;
-        y = (r[0][2] - r[2][0]) / s;
-        z = (r[1][0] - r[0][1]) / s;
-    } else if r[0][0] >= r[1][1] && r[0][0] >= r[2][2] {
-        let s = (1.0 + r[0][0] - r[1][1] - r[2][2]).sqrt() * 2.0;
-        w = (r[2][1] - r[1][2]) / s;
-        x = s / 4.0;
-        y = (r[0][1] + r[1][0]) / s;
-        z = (r[0][2] + r[2][0]) / s;
-    } else if r[1][1] >= r[2][2] {
-        let s = (1.0 + r[1][1] - r[0][0] - r[2][2]).sqrt() * 2.0;
-        w = (r[0][2] - r[2][0]) / s;
-        x = (r[0][1] + r[1][0]) / s;
-        y = s / 4.0;
-        z = (r[1][2] + r[2][1]) / s;
-    } else {
-        let s = (1.0 + r[2][2] - r[0][0] - r[1][1]).sqrt() * 2.0;
-        w = (r[1][0] - r[0][1]) / s;
-        x = (r[0][2] + r[2][0]) / s;
-        y = (r[1][2] + r[2][1]) / s;
-        z = s / 4.0;
-    }
-    let (w, x, y, z) = if w < 0.0 {
-        (-w, -x, -y, -z)
-    } else {
-        (w, x, y, z)
-    };
-    let v = (x * x + y * y + z * z).sqrt();
-    if v < 1e-300 {
-        return [0.0; 3];
-    }
-    let angle = 2.0 * v.atan2(w);
-    [x / v * angle, y / v * angle, z / v * angle]
 }

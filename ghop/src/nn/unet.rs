@@ -37,18 +37,47 @@ enum Layer {
 struct Seq(Vec<Layer>);
 
 impl Seq {
-    fn forward(&self, x: &Tensor, emb: &Tensor, ctx: &Tensor, train: bool) -> Result<Tensor> {
+    fn forward(&self, x: &Tensor, p: &mut Pass) -> Result<Tensor> {
         let mut h = x.clone();
         for l in &self.0 {
             h = match l {
                 Layer::Conv(c) => c.forward(&h)?,
-                Layer::Res(r) => r.forward(&h, emb, train)?,
-                Layer::Attn(a) => a.forward(&h, ctx)?,
+                Layer::Res(r) => r.forward(&h, &p.emb, p.train)?,
+                Layer::Attn(a) => a.forward(&p.split(&h)?, &p.ctx)?,
                 Layer::Down(d) => d.forward(&h)?,
                 Layer::Up(u) => u.forward(&h)?,
             };
         }
         Ok(h)
+    }
+}
+
+/// One pass's inputs besides the activation: the timestep embedding, the context and
+/// the skip activations; for a guided pair ([`UNet3d::forward_pair`]) not yet split,
+/// the embedding of the doubled batch.
+struct Pass {
+    emb: Tensor,
+    ctx: Tensor,
+    train: bool,
+    hs: Vec<Tensor>,
+    unsplit: Option<Tensor>,
+}
+
+impl Pass {
+    /// `h` for a layer that reads the context: a guided pair is split here, the first
+    /// time (the activation and every skip activation so far doubled, the embedding
+    /// with them); otherwise `h` as it is.
+    fn split(&mut self, h: &Tensor) -> Result<Tensor> {
+        match self.unsplit.take() {
+            None => Ok(h.clone()),
+            Some(emb) => {
+                self.emb = emb;
+                for s in &mut self.hs {
+                    *s = Tensor::cat(&[&*s, &*s], 0)?;
+                }
+                Tensor::cat(&[h, h], 0)
+            }
+        }
     }
 }
 
@@ -208,34 +237,68 @@ impl UNet3d {
         context: &Tensor,
         train: bool,
     ) -> Result<Tensor> {
-        let b = x.dim(0)?;
-        let nt = t.elem_count();
-        let t = if nt == 1 && b > 1 {
-            t.flatten_all()?.broadcast_as(b)?.contiguous()?
-        } else {
-            t.flatten_all()?
-        };
         let context = if context.rank() == 2 {
             context.unsqueeze(1)?
         } else {
             context.clone()
         };
+        let pass = Pass {
+            emb: self.time_embedding(t, x.dim(0)?)?,
+            ctx: context,
+            train,
+            hs: Vec::new(),
+            unsplit: None,
+        };
+        self.run(x, pass)
+    }
+
+    /// Classifier-free guidance's pair: `forward([x; x], [t; t], [cond; uncond])`, with
+    /// the layers before the first cross-attention run once. The context enters only
+    /// there, so until then both halves are one tensor (the shipped prior: a sixth of
+    /// the network, its first 16^3 blocks). `[2B, out_channels, S, S, S]`, conditional
+    /// first.
+    pub fn forward_pair(
+        &self,
+        x: &Tensor,
+        t: &Tensor,
+        cond: &Tensor,
+        uncond: &Tensor,
+    ) -> Result<Tensor> {
+        let emb = self.time_embedding(t, x.dim(0)?)?;
+        let pass = Pass {
+            unsplit: Some(Tensor::cat(&[&emb, &emb], 0)?),
+            emb,
+            ctx: Tensor::cat(&[cond, uncond], 0)?,
+            train: false,
+            hs: Vec::new(),
+        };
+        self.run(x, pass)
+    }
+
+    /// The timestep embedding `[B, time_embed_dim]` of `t` (`[B]`, or one for all).
+    fn time_embedding(&self, t: &Tensor, b: usize) -> Result<Tensor> {
+        let t = if t.elem_count() == 1 && b > 1 {
+            t.flatten_all()?.broadcast_as(b)?.contiguous()?
+        } else {
+            t.flatten_all()?
+        };
         let emb = timestep_embedding(&t, self.cfg.time_sinusoid_dim)?.to_dtype(self.dtype)?;
-        let emb = self
-            .time_out
-            .forward(&self.time_in.forward(&emb)?.silu()?)?;
-        let mut hs = Vec::with_capacity(self.input_blocks.len());
+        self.time_out.forward(&self.time_in.forward(&emb)?.silu()?)
+    }
+
+    fn run(&self, x: &Tensor, mut p: Pass) -> Result<Tensor> {
         let mut h = x.to_dtype(self.dtype)?;
         for m in &self.input_blocks {
-            h = m.forward(&h, &emb, &context, train)?;
-            hs.push(h.clone());
+            h = m.forward(&h, &mut p)?;
+            p.hs.push(h.clone());
         }
-        h = self.middle_block.forward(&h, &emb, &context, train)?;
+        h = self.middle_block.forward(&h, &mut p)?;
         for m in &self.output_blocks {
-            let skip = hs.pop().expect("skip activation");
-            h = Tensor::cat(&[&h, &skip], 1)?;
-            h = m.forward(&h, &emb, &context, train)?;
+            let skip = p.hs.pop().expect("skip activation");
+            h = m.forward(&Tensor::cat(&[&h, &skip], 1)?, &mut p)?;
         }
-        self.out_conv.forward(&self.out_norm.forward_silu(&h)?)
+        let out = self.out_conv.forward(&self.out_norm.forward_silu(&h)?)?;
+        // A pair still unsplit here (no cross-attention): its halves are equal.
+        p.split(&out)
     }
 }

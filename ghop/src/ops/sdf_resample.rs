@@ -26,53 +26,112 @@ struct Point {
     corners: [(usize, f64); 8],
 }
 
-/// Trilinear sample (align_corners, border padding) of `vol` (`n`^3, x-major) at `u`
-/// in `[-1, 1]^3`, plus the distance to that box where `u` lies outside it.
-fn point(vol: &[f32], n: usize, u: [f64; 3]) -> Point {
-    let s = (n - 1) as f64;
-    let lo_max = n.saturating_sub(2) as f64;
-    let mut i0 = [0usize; 3];
-    let mut t = [0f64; 3];
-    let mut dpos = [0f64; 3];
-    for a in 0..3 {
-        let raw = 0.5 * s * (u[a] + 1.0);
-        let pos = raw.clamp(0.0, s);
-        // PyTorch's border padding: no gradient where the coordinate is clamped.
-        dpos[a] = if (0.0..=s).contains(&raw) {
-            0.5 * s
-        } else {
-            0.0
-        };
-        let f0 = pos.floor().clamp(0.0, lo_max);
-        i0[a] = f0 as usize;
-        t[a] = pos - f0;
+/// One sampling position's cell: per axis the lower and upper corner index, the
+/// fraction between them, and d(position)/du (zero where border padding clamps it).
+struct Cell {
+    i0: [usize; 3],
+    i1: [usize; 3],
+    t: [f64; 3],
+    dpos: [f64; 3],
+}
+
+impl Cell {
+    /// The cell of `u` in `[-1, 1]^3` (align_corners) in an `n`^3 volume.
+    fn of(n: usize, u: [f64; 3]) -> Cell {
+        let s = (n - 1) as f64;
+        let lo_max = n.saturating_sub(2) as f64;
+        let mut i0 = [0usize; 3];
+        let mut t = [0f64; 3];
+        let mut dpos = [0f64; 3];
+        for a in 0..3 {
+            let raw = 0.5 * s * (u[a] + 1.0);
+            let pos = raw.clamp(0.0, s);
+            // PyTorch's border padding: no gradient where the coordinate is clamped.
+            dpos[a] = if (0.0..=s).contains(&raw) {
+                0.5 * s
+            } else {
+                0.0
+            };
+            let f0 = pos.floor().clamp(0.0, lo_max);
+            i0[a] = f0 as usize;
+            t[a] = pos - f0;
+        }
+        Cell {
+            i0,
+            i1: i0.map(|i| (i + 1).min(n - 1)),
+            t,
+            dpos,
+        }
     }
-    let i1 = i0.map(|i| (i + 1).min(n - 1));
-    let w = |a: usize, k: usize| if k == 0 { 1.0 - t[a] } else { t[a] };
+
+    /// Weight of corner side `k` (0: lower, 1: upper) along axis `a`.
+    fn w(&self, a: usize, k: usize) -> f64 {
+        if k == 0 {
+            1.0 - self.t[a]
+        } else {
+            self.t[a]
+        }
+    }
+
+    /// Corner `j` (bits: x, y, z sides): its sides, flat index and trilinear weight.
+    fn corner(&self, n: usize, j: usize) -> ([usize; 3], usize, f64) {
+        let k = [j >> 2, (j >> 1) & 1, j & 1];
+        let idx = [0, 1, 2].map(|a| if k[a] == 0 { self.i0[a] } else { self.i1[a] });
+        let flat = (idx[0] * n + idx[1]) * n + idx[2];
+        (k, flat, self.w(0, k[0]) * self.w(1, k[1]) * self.w(2, k[2]))
+    }
+}
+
+/// Box distance with the composed version's epsilon (keeps sqrt's gradient finite):
+/// the offsets outside `[-1, 1]` per axis and `sqrt(|out|^2 + eps)`.
+const BOX_EPS: f64 = 1e-12;
+
+fn box_distance(u: [f64; 3]) -> ([f64; 3], f64) {
+    let out = u.map(|x| (x.abs() - 1.0).max(0.0));
+    (
+        out,
+        (out.iter().map(|o| o * o).sum::<f64>() + BOX_EPS).sqrt(),
+    )
+}
+
+/// The forward value alone of [`point`] (the same operations in the same order, so the
+/// same bits): the trilinear sample plus the box distance.
+fn value(vol: &[f32], n: usize, u: [f64; 3]) -> f64 {
+    let cell = Cell::of(n, u);
+    let mut v = 0.0;
+    for j in 0..8 {
+        let (_, flat, weight) = cell.corner(n, j);
+        v += weight * f64::from(vol[flat]);
+    }
+    v + box_distance(u).1 - BOX_EPS.sqrt()
+}
+
+/// Trilinear sample (align_corners, border padding) of `vol` (`n`^3, x-major) at `u`
+/// in `[-1, 1]^3`, plus the distance to that box where `u` lies outside it, with its
+/// gradient and corners.
+fn point(vol: &[f32], n: usize, u: [f64; 3]) -> Point {
+    let cell = Cell::of(n, u);
     let mut corners = [(0usize, 0f64); 8];
     let mut value = 0.0;
     let mut dt = [0f64; 3];
     for (j, corner) in corners.iter_mut().enumerate() {
-        let k = [j >> 2, (j >> 1) & 1, j & 1];
-        let idx = [0, 1, 2].map(|a| if k[a] == 0 { i0[a] } else { i1[a] });
-        let flat = (idx[0] * n + idx[1]) * n + idx[2];
+        let (k, flat, weight) = cell.corner(n, j);
         let v = f64::from(vol[flat]);
-        let weight = w(0, k[0]) * w(1, k[1]) * w(2, k[2]);
         *corner = (flat, weight);
         value += weight * v;
         for a in 0..3 {
             let sign = if k[a] == 0 { -1.0 } else { 1.0 };
-            let others: f64 = (0..3).filter(|&b| b != a).map(|b| w(b, k[b])).product();
+            let others: f64 = (0..3)
+                .filter(|&b| b != a)
+                .map(|b| cell.w(b, k[b]))
+                .product();
             dt[a] += sign * others * v;
         }
     }
-    // Box distance with the composed version's epsilon (keeps sqrt's gradient finite).
-    let eps = 1e-12;
-    let out = u.map(|x| (x.abs() - 1.0).max(0.0));
-    let r = (out.iter().map(|o| o * o).sum::<f64>() + eps).sqrt();
-    let grad_u = std::array::from_fn(|a| dt[a] * dpos[a] + out[a] * u[a].signum() / r);
+    let (out, r) = box_distance(u);
+    let grad_u = std::array::from_fn(|a| dt[a] * cell.dpos[a] + out[a] * u[a].signum() / r);
     Point {
-        d: value + r - eps.sqrt(),
+        d: value + r - BOX_EPS.sqrt(),
         grad_u,
         corners,
     }
@@ -154,7 +213,7 @@ impl CustomOp2 for SdfToN {
             let vol = &sdf[bi * n * n * n..(bi + 1) * n * n * n];
             let sc = unit_scale(m);
             self.for_points(m, |_, _, u| {
-                let v = point(vol, n, u).d * sc;
+                let v = value(vol, n, u) * sc;
                 out.push((v.clamp(-SDF_CLAMP, SDF_CLAMP) / SDF_CLAMP) as f32);
             });
         }
@@ -188,11 +247,11 @@ impl CustomOp2 for SdfToN {
             let mut gm = [[0f64; 4]; 3];
             let mut g_sc = 0.0;
             self.for_points(m, |k, p, u| {
-                let pt = point(vol, n, u);
-                let v = pt.d * sc;
-                if v.abs() >= SDF_CLAMP {
-                    return; // clamped
+                // Most points lie beyond the clamp: their value alone says so.
+                if (value(vol, n, u) * sc).abs() >= SDF_CLAMP {
+                    return; // clamped: no gradient
                 }
+                let pt = point(vol, n, u);
                 let gv = f64::from(g[bi * r3 + k]) / SDF_CLAMP;
                 g_sc += gv * pt.d;
                 for (row, gu) in gm.iter_mut().zip(pt.grad_u) {

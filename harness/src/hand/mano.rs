@@ -348,20 +348,7 @@ impl HandModel for Mano {
         let model = ctx.mano(Side::parse(spec.side.as_deref())?)?;
         match &spec.v_template {
             None => model.build(spec),
-            Some(rel) => {
-                let path = super::resolve(&ctx.grasp_dir, rel);
-                let template = crate::io::mesh_io::load_mesh(&path, 1.0)?;
-                if template.vertices.len() != N_VERTICES {
-                    return Err(Error::file(
-                        &path,
-                        format!(
-                            "hand.v_template has {} vertices, not MANO's {N_VERTICES} (in MANO's order)",
-                            template.vertices.len()
-                        ),
-                    ));
-                }
-                model.build_with_template(spec, &template.vertices)
-            }
+            Some(rel) => model.build_with_template(spec, &ctx.v_template(rel, N_VERTICES)?),
         }
     }
 }

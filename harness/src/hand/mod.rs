@@ -9,10 +9,11 @@ pub mod open;
 pub mod poses;
 pub mod skinned;
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock};
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::grasp::HandSpec;
 use crate::io::load_mesh;
 use crate::mesh::{Mesh, Vec3};
@@ -95,6 +96,9 @@ pub struct HandContext {
     pub mano_dir: Option<PathBuf>,
     /// Right and left model, or why it could not be read; shared by clones.
     mano: Arc<[ModelSlot; 2]>,
+    /// Vertex templates (`hand.v_template`) read so far, by path: a dataset's records
+    /// share a few subjects' templates.
+    templates: Arc<Mutex<HashMap<PathBuf, Arc<Vec<Vec3>>>>>,
 }
 
 /// A side's MANO model once read, or why it could not be.
@@ -106,7 +110,33 @@ impl HandContext {
             grasp_dir,
             mano_dir,
             mano: Arc::default(),
+            templates: Arc::default(),
         }
+    }
+
+    /// The vertices of a record's `hand.v_template` (relative to the grasp file), read
+    /// on first use; a file without `n` vertices is an error naming it.
+    pub fn v_template(&self, rel: &str, n: usize) -> Result<Arc<Vec<Vec3>>> {
+        let path = resolve(&self.grasp_dir, rel);
+        if let Some(t) = self.templates.lock().expect("templates lock").get(&path) {
+            return Ok(t.clone());
+        }
+        let vertices = load_mesh(&path, 1.0)?.vertices;
+        if vertices.len() != n {
+            return Err(Error::file(
+                &path,
+                format!(
+                    "hand.v_template has {} vertices, not MANO's {n} (in MANO's order)",
+                    vertices.len()
+                ),
+            ));
+        }
+        let t = Arc::new(vertices);
+        self.templates
+            .lock()
+            .expect("templates lock")
+            .insert(path, t.clone());
+        Ok(t)
     }
 
     /// The MANO model of `side`, read on first use.
