@@ -253,6 +253,16 @@ fn a_subject_template_replaces_manos() {
         );
     }
 
+    // A context reads each template once (records share a few subjects' templates): a
+    // later change to the file reaches only a new context.
+    let c = ctx(dir.path());
+    let mut s = spec.clone();
+    s["v_template"] = serde_json::json!("moved.ply");
+    let first = build(&c, s.clone()).unwrap();
+    write_template(&dir.path().join("moved.ply"), &template);
+    assert_eq!(build(&c, s.clone()).unwrap().vertices, first.vertices);
+    assert_eq!(build(&ctx(dir.path()), s).unwrap().vertices, plain.vertices);
+
     // Wrong files and wrong models say so.
     write_template(&dir.path().join("short.ply"), &template[..700]);
     let err = with("short.ply").unwrap_err();
