@@ -552,3 +552,64 @@ fn guided_pair_matches_the_doubled_batch() {
         assert!(gap > 1e-4, "cond and uncond halves equal: {gap}");
     }
 }
+
+/// Cross-attention over a one-token context (the prompt's pooled embedding): frozen
+/// weights take the shortcut (every query gets the key's value), and agree with the
+/// full attention, which a tracked input forces; with two tokens the queries matter.
+#[test]
+fn one_token_cross_attention_is_the_value_for_every_query() {
+    use ghop::nn::attention::CrossAttention;
+    let dev = Device::Cpu;
+    let (qd, cd, heads, dh) = (8, 6, 2, 4);
+    let inner = heads * dh;
+    let shapes = [
+        ("to_q.weight", vec![inner, qd]),
+        ("to_k.weight", vec![inner, cd]),
+        ("to_v.weight", vec![inner, cd]),
+        ("to_out.0.weight", vec![qd, inner]),
+        ("to_out.0.bias", vec![qd]),
+    ];
+    let tensors = shapes
+        .iter()
+        .map(|(n, s)| {
+            (
+                n.to_string(),
+                Tensor::randn(0f32, 1.0, s.as_slice(), &dev).unwrap(),
+            )
+        })
+        .collect();
+    let attn = CrossAttention::new(
+        qd,
+        cd,
+        heads,
+        dh,
+        VarBuilder::from_tensors(tensors, DType::F32, &dev),
+    )
+    .unwrap();
+    let x = Tensor::randn(0f32, 1.0, (2, 5, qd), &dev).unwrap();
+    let full = |x: &Tensor, c: &Tensor| {
+        let xv = candle_core::Var::from_tensor(x).unwrap();
+        attn.forward(xv.as_tensor(), Some(c)).unwrap()
+    };
+    let c1 = Tensor::randn(0f32, 1.0, (2, 1, cd), &dev).unwrap();
+    let fast = attn.forward(&x, Some(&c1)).unwrap();
+    let slow = full(&x, &c1);
+    let diff = (fast.clone() - &slow)
+        .unwrap()
+        .abs()
+        .unwrap()
+        .max_all()
+        .unwrap();
+    assert!(diff.to_scalar::<f32>().unwrap() < 1e-5, "{diff}");
+    // Same output for every query of a batch item.
+    let rows = fast.to_vec3::<f32>().unwrap();
+    assert!(rows.iter().all(|item| item.iter().all(|r| r == &item[0])));
+    // Two context tokens: the softmax weights depend on the query, so the rows differ.
+    let c2 = Tensor::randn(0f32, 1.0, (2, 2, cd), &dev).unwrap();
+    let two = attn
+        .forward(&x, Some(&c2))
+        .unwrap()
+        .to_vec3::<f32>()
+        .unwrap();
+    assert!(two[0][0] != two[0][1]);
+}

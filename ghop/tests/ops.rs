@@ -188,6 +188,45 @@ fn conv3d_matches_naive_reference() {
     assert_eq!(n, 32);
 }
 
+/// Stride 1 with output lines of whole 8-vectors: `conv3d_direct`'s register-tiled
+/// kernel. Output channel counts cover full 6-channel blocks and every remainder, and an
+/// odd number of vectors (the last one paired with itself).
+#[test]
+fn conv3d_tiled_path_matches_naive_reference() {
+    let mut rng = Rng(3);
+    let cases = [
+        // (batch, in, out, input, kernel, padding)
+        (2, 3, 6, [4, 4, 8], [3, 3, 3], [1, 1, 1]),
+        (1, 2, 13, [3, 3, 16], [3, 3, 3], [1, 1, 1]),
+        (2, 4, 5, [2, 2, 10], [1, 3, 3], [0, 1, 0]),
+        (1, 5, 4, [3, 1, 8], [3, 1, 1], [1, 0, 0]),
+        (1, 1, 3, [1, 3, 7], [1, 1, 2], [0, 0, 1]),
+        (2, 3, 2, [5, 2, 24], [3, 2, 1], [1, 0, 0]),
+        (1, 2, 1, [3, 3, 8], [1, 1, 1], [1, 1, 0]),
+    ];
+    for (b, c, o, i, k, padding) in cases {
+        let cs = ConvCase {
+            b,
+            c,
+            o,
+            i,
+            k,
+            cfg: Conv3dConfig {
+                stride: [1, 1, 1],
+                padding,
+            },
+        };
+        let ow = i[2] + 2 * padding[2] - k[2] + 1;
+        assert_eq!(
+            ow % 8,
+            0,
+            "case {i:?} {k:?} {padding:?} must reach the tiled kernel"
+        );
+        check_conv_case(&mut rng, &cs, true, DType::F32, 1e-5);
+        check_conv_case(&mut rng, &cs, false, DType::F32, 1e-5);
+    }
+}
+
 #[test]
 fn conv3d_mixed_per_axis_stride_padding_kernel() {
     let mut rng = Rng(2);
@@ -695,5 +734,59 @@ fn fast_exp_and_softmax_match_f64() {
             assert!((f64::from(*g) - want).abs() < 1e-6, "{g} vs {want}");
         }
         assert!((r.iter().map(|&v| f64::from(v)).sum::<f64>() - 1.0).abs() < 1e-6);
+    }
+}
+
+/// erf in f64 from its Taylor series (|x| <= 5: the largest term is ~1e9, so ~1e-7
+/// relative cancellation is still far below what f32 resolves; erf(5) = 1 - 1.5e-12).
+fn erf_f64(x: f64) -> f64 {
+    if x.abs() > 5.0 {
+        return x.signum();
+    }
+    let (mut term, mut sum) = (x, x);
+    for n in 1..200 {
+        term *= -x * x / n as f64;
+        sum += term / (2 * n + 1) as f64;
+    }
+    sum * 2.0 / std::f64::consts::PI.sqrt()
+}
+
+/// The kernels' erf within 6e-7 of f64 erf on [-6, 6], GELU within 2e-7 (1 + |x|) of
+/// the f64 formula, and GEGLU rows `a * gelu(gate)` from each row's two halves.
+#[test]
+fn fast_erf_gelu_and_geglu_match_f64() {
+    use ghop::ops::exp::{erf_f32, geglu_rows, gelu_f32};
+    assert!((erf_f64(1.0) - 0.842_700_792_949_715).abs() < 1e-14);
+    let mut worst = (0f64, 0f64);
+    let n = 120_000;
+    for i in 0..=n {
+        let x = (-6.0 + 12.0 * i as f64 / n as f64) as f32;
+        let x64 = f64::from(x);
+        worst.0 = worst.0.max((f64::from(erf_f32(x)) - erf_f64(x64)).abs());
+        let want = 0.5 * x64 * (1.0 + erf_f64(x64 / std::f64::consts::SQRT_2));
+        worst.1 = worst
+            .1
+            .max((f64::from(gelu_f32(x)) - want).abs() / (1.0 + x64.abs()));
+    }
+    assert!(
+        worst.0 < 6e-7 && worst.1 < 2e-7,
+        "worst erf, gelu errors {worst:?}"
+    );
+    assert_eq!(gelu_f32(0.0), 0.0);
+    assert_eq!(gelu_f32(-30.0), 0.0);
+    let x: Vec<f32> = (0..2 * 2 * 3).map(|i| (i as f32 - 5.5) * 0.6).collect();
+    let g = geglu_rows(&x, 3);
+    assert_eq!(g.len(), 6);
+    for (r, gr) in x.chunks(6).zip(g.chunks(3)) {
+        for j in 0..3 {
+            let gate = f64::from(r[3 + j]);
+            let want =
+                f64::from(r[j]) * 0.5 * gate * (1.0 + erf_f64(gate / std::f64::consts::SQRT_2));
+            assert!(
+                (f64::from(gr[j]) - want).abs() < 1e-6,
+                "{} vs {want}",
+                gr[j]
+            );
+        }
     }
 }

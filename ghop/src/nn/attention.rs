@@ -65,6 +65,18 @@ impl CrossAttention {
 
     /// `x` `[B, N, query_dim]`, `context` `[B, M, context_dim]` (None: self-attention).
     pub fn forward(&self, x: &Tensor, context: Option<&Tensor>) -> Result<Tensor> {
+        if let Some(c) = context.filter(|c| c.dim(1).is_ok_and(|m| m == 1)) {
+            let tracking = [x, c, self.to_v.weight(), self.to_out.weight()]
+                .iter()
+                .any(|t| t.track_op());
+            if !tracking {
+                // One key (the prompt's pooled embedding): its softmax weight is exactly
+                // 1, so every query gets that key's value.
+                let (b, n, _) = x.dims3()?;
+                let y = self.to_out.forward(&self.to_v.forward(c)?)?;
+                return y.broadcast_as((b, n, y.dim(2)?))?.contiguous();
+            }
+        }
         let ctx = context.unwrap_or(x);
         let q = self.to_q.forward(x)?;
         let k = self.to_k.forward(ctx)?;
@@ -93,9 +105,18 @@ impl FeedForward {
         })
     }
 
-    /// `[B, N, dim]` -> `[B, N, dim]`.
+    /// `[B, N, dim]` -> `[B, N, dim]`. Without autograd on the CPU the gating is one
+    /// pass ([`crate::ops::exp::geglu_rows`]), else candle ops.
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let (a, gate) = chunk2_last(&self.proj.forward(x)?)?;
+        let h = self.proj.forward(x)?;
+        if !h.track_op() && h.device().is_cpu() && h.dtype() == candle_core::DType::F32 {
+            let mut dims = h.dims().to_vec();
+            let inner = dims[dims.len() - 1] / 2;
+            *dims.last_mut().unwrap() = inner;
+            let g = crate::ops::with_f32(&h, |v| crate::ops::exp::geglu_rows(v, inner))?;
+            return self.out.forward(&Tensor::from_vec(g, dims, h.device())?);
+        }
+        let (a, gate) = chunk2_last(&h)?;
         self.out.forward(&(a * gate.gelu_erf()?)?)
     }
 }

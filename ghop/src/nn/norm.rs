@@ -83,7 +83,6 @@ impl GroupNorm {
             candle_core::bail!("GroupNorm of {} channels on {dims:?}", self.weight.dim(0)?);
         }
         let s = x.elem_count() / (b * c).max(1);
-        let xs = x.flatten_all()?.to_vec1::<f32>()?;
         let w = self.weight.to_vec1::<f32>()?;
         let bias = self.bias.to_vec1::<f32>()?;
         let film = film
@@ -98,38 +97,76 @@ impl GroupNorm {
             candle_core::bail!("GroupNorm: FiLM scale/shift do not match {dims:?}");
         }
         let cg = c / self.groups;
-        let mut out = Vec::with_capacity(xs.len());
-        for bi in 0..b {
-            for g in 0..self.groups {
-                let seg = &xs[(bi * c + g * cg) * s..(bi * c + (g + 1) * cg) * s];
-                let n = seg.len() as f64;
-                let mean = seg.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
-                let var = seg
-                    .iter()
-                    .map(|&v| (f64::from(v) - mean).powi(2))
-                    .sum::<f64>()
-                    / n;
-                let rstd = 1.0 / (var + self.eps).sqrt();
-                for ci in 0..cg {
-                    let ch = g * cg + ci;
-                    // y = a x + k, with the FiLM folded in.
-                    let mut a = f64::from(w[ch]) * rstd;
-                    let mut k = f64::from(bias[ch]) - mean * a;
-                    if let Some((scale, shift)) = &film {
-                        let f = 1.0 + f64::from(scale[bi * c + ch]);
-                        a *= f;
-                        k = k * f + f64::from(shift[bi * c + ch]);
-                    }
-                    let (a, k) = (a as f32, k as f32);
-                    let line = &seg[ci * s..(ci + 1) * s];
-                    if silu {
-                        out.extend(line.iter().map(|&v| silu_f32(v * a + k)));
-                    } else {
-                        out.extend(line.iter().map(|&v| v * a + k));
+        let out = crate::ops::with_f32(x, |xs| {
+            let mut out = Vec::with_capacity(xs.len());
+            for bi in 0..b {
+                for g in 0..self.groups {
+                    let seg = &xs[(bi * c + g * cg) * s..(bi * c + (g + 1) * cg) * s];
+                    let (mean, var) = mean_var(seg);
+                    let rstd = 1.0 / (var + self.eps).sqrt();
+                    for ci in 0..cg {
+                        let ch = g * cg + ci;
+                        // y = a x + k, with the FiLM folded in.
+                        let mut a = f64::from(w[ch]) * rstd;
+                        let mut k = f64::from(bias[ch]) - mean * a;
+                        if let Some((scale, shift)) = &film {
+                            let f = 1.0 + f64::from(scale[bi * c + ch]);
+                            a *= f;
+                            k = k * f + f64::from(shift[bi * c + ch]);
+                        }
+                        let (a, k) = (a as f32, k as f32);
+                        affine_into(&seg[ci * s..(ci + 1) * s], a, k, silu, &mut out);
                     }
                 }
             }
-        }
+            out
+        })?;
         Tensor::from_vec(out, dims, x.device())
+    }
+}
+
+crate::ops::multiversion! {
+    /// Mean and (biased) variance of `x`, summed in f64 in eight interleaved partial sums
+    /// (a fixed order: the same bits whatever runs it).
+    fn mean_var(x: &[f32]) -> (f64, f64) {
+        let n = x.len() as f64;
+        let mut acc = [0f64; 8];
+        let mut chunks = x.chunks_exact(8);
+        for c in &mut chunks {
+            for (a, &v) in acc.iter_mut().zip(c) {
+                *a += f64::from(v);
+            }
+        }
+        let tail = chunks.remainder().iter().map(|&v| f64::from(v));
+        let mean = (acc.iter().sum::<f64>() + tail.sum::<f64>()) / n;
+        let mut acc = [0f64; 8];
+        let mut chunks = x.chunks_exact(8);
+        for c in &mut chunks {
+            for (a, &v) in acc.iter_mut().zip(c) {
+                *a += (f64::from(v) - mean).powi(2);
+            }
+        }
+        let tail = chunks.remainder().iter().map(|&v| (f64::from(v) - mean).powi(2));
+        (mean, (acc.iter().sum::<f64>() + tail.sum::<f64>()) / n)
+    }
+}
+
+crate::ops::multiversion! {
+    /// Appends `a x + k` (then SiLU when `silu`) for each `x` of `line`.
+    fn affine_into(line: &[f32], a: f32, k: f32, silu: bool, out: &mut Vec<f32>) {
+        // A loop over a slice, not `extend` (its loop would be compiled apart, without
+        // the wide build's features).
+        let start = out.len();
+        out.resize(start + line.len(), 0.0);
+        let dst = &mut out[start..];
+        if silu {
+            for (o, &v) in dst.iter_mut().zip(line) {
+                *o = silu_f32(v * a + k);
+            }
+        } else {
+            for (o, &v) in dst.iter_mut().zip(line) {
+                *o = v * a + k;
+            }
+        }
     }
 }

@@ -15,6 +15,7 @@
 //! [`conv3d`] picks between them (see its docs); the slice version needs equal H and W
 //! strides (candle's conv2d has one stride for both).
 
+use super::conv_tiles;
 use candle_core::{DType, Module, Result, Tensor};
 use candle_nn::{Init, VarBuilder};
 
@@ -128,8 +129,9 @@ fn add_bias(y: Tensor, b: Option<&Tensor>) -> Result<Tensor> {
 ///
 /// Without autograd (inputs and weights plain tensors, f32 on the CPU: sampling, SDS,
 /// ranking) it is [`conv3d_direct`], faster than the explicit im2col
-/// (`cargo run --release -p ghop --example timings -- conv`: 16 channels at 16^3,
-/// batch 2, 3.9 ms vs 5.4 ms; 64 channels at 64^3 2.3 s vs 3.6 s). With autograd (measured on 2 CPU
+/// (`cargo run --release -p ghop --example timings -- conv`, one thread: 16 channels at
+/// 16^3, batch 2, 2.6 ms vs 10.4 ms; 64 channels at 64^3 2.6 s vs 3.5 s, where the
+/// tiled kernel's 64 input planes no longer fit the caches). With autograd (measured on 2 CPU
 /// threads, 64 channels, 3^3 kernel): the explicit im2col is faster for small grids
 /// (16^3: forward ≈ equal, backward 0.13 s vs 0.23 s) and for large inputs that track
 /// a graph (64^3 forward 5.0 s vs 7.4 s, buffer chunked), but keeps all 27 shifted copies alive for backward (64^3 with grad: 4.9 GB peak vs
@@ -297,7 +299,9 @@ fn taps([kd, kh, kw]: [usize; 3]) -> impl Iterator<Item = (usize, usize, usize)>
     (0..kd).flat_map(move |a| (0..kh).flat_map(move |b| (0..kw).map(move |e| (a, b, e))))
 }
 
-/// Inference convolution on the CPU (f32, no autograd): the column buffer
+/// Inference convolution on the CPU (f32, no autograd). With stride 1 and whole vectors
+/// of 8 per output line (the UNets' convolutions) the zero-padded input goes straight to
+/// a register-tiled kernel ([`conv_tiles`]). Otherwise the column buffer
 /// `[B, C*k^3, D'*H'*W']` is appended row after row from the zero-padded input (a row
 /// per channel and tap, each a run of `W'` values per output line, so nothing is
 /// zeroed or transposed), and one batched matmul `[O, C*k^3 (+1)] x cols` writes
@@ -330,21 +334,11 @@ pub fn conv3d_direct(
             b.map(Tensor::detach).as_ref(),
         );
     }
-    // The bias rides in the matmul: one more column of the kernel, one more row of ones.
-    let (w2, rows_k) = match b {
-        Some(b) => {
-            let wb = Tensor::cat(
-                &[w.detach().reshape((o, kk))?, b.detach().reshape((o, 1))?],
-                1,
-            )?;
-            (wb.reshape((1, o, kk + 1))?, kk + 1)
-        }
-        None => (w.detach().reshape((1, o, kk))?, kk),
-    };
     let (zd, zh, zw) = (id + 2 * pd, ih + 2 * ph, iw + 2 * pw);
-    let xs = x.flatten_all()?.to_vec1::<f32>()?;
-    let padded = pd + ph + pw > 0;
-    let xp = if padded {
+    let xp = super::with_f32(&x, |xs| {
+        if pd + ph + pw == 0 {
+            return xs.to_vec();
+        }
         let mut xp = vec![0f32; bs * c * zd * zh * zw];
         for (bc, src) in xs.chunks_exact(id * ih * iw).enumerate() {
             for z in 0..id {
@@ -355,8 +349,31 @@ pub fn conv3d_direct(
             }
         }
         xp
-    } else {
-        xs
+    })?;
+    if cfg.stride == [1, 1, 1] && conv_tiles::fits(ow) {
+        let shape = conv_tiles::Shape {
+            b: bs,
+            c,
+            o,
+            z: [zd, zh, zw],
+            k: dm.k,
+            out: dm.out,
+        };
+        let ws = w.detach().flatten_all()?.to_vec1::<f32>()?;
+        let bv = b.map(|b| b.detach().to_vec1::<f32>()).transpose()?;
+        let y = conv_tiles::conv(&xp, &ws, bv.as_deref(), &shape);
+        return Tensor::from_vec(y, (bs, o, od, oh, ow), x.device());
+    }
+    // The bias rides in the matmul: one more column of the kernel, one more row of ones.
+    let (w2, rows_k) = match b {
+        Some(b) => {
+            let wb = Tensor::cat(
+                &[w.detach().reshape((o, kk))?, b.detach().reshape((o, 1))?],
+                1,
+            )?;
+            (wb.reshape((1, o, kk + 1))?, kk + 1)
+        }
+        None => (w.detach().reshape((1, o, kk))?, kk),
     };
     let per_slice = bs * kk * oh * ow;
     let y = by_depth_chunks(od, per_slice, 2, |start, n| {

@@ -1,4 +1,4 @@
-//! `exp` for the inference kernels' inner loops (SiLU, softmax), without branches or
+//! `exp` for the inference kernels' inner loops (SiLU, softmax, GELU), without branches or
 //! calls so that loops over slices vectorise: libm's `expf` was a sixth of the UNet's
 //! time. Cody-Waite range reduction and Cephes' degree-6 polynomial, within 2 ulp of
 //! the exact value on the range where f32 `exp` is finite and normal.
@@ -34,25 +34,64 @@ pub fn silu_f32(x: f32) -> f32 {
     x / (1.0 + exp_f32(-x))
 }
 
-/// Softmax of each `row`-long run of `x`, in place.
-pub fn softmax_rows(x: &mut [f32], row: usize) {
-    for r in x.chunks_exact_mut(row) {
-        let max = r.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
-        for v in r.iter_mut() {
-            *v = exp_f32(*v - max);
-        }
-        // Eight running sums (a fixed order, so still deterministic) vectorise.
-        let mut acc = [0f32; 8];
-        let mut chunks = r.chunks_exact(8);
-        for c in &mut chunks {
-            for (a, &v) in acc.iter_mut().zip(c) {
-                *a += v;
+super::multiversion! {
+    /// Softmax of each `row`-long run of `x`, in place.
+    pub fn softmax_rows(x: &mut [f32], row: usize) {
+        for r in x.chunks_exact_mut(row) {
+            let max = r.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
+            for v in r.iter_mut() {
+                *v = exp_f32(*v - max);
+            }
+            // Eight running sums (a fixed order, so still deterministic) vectorise.
+            let mut acc = [0f32; 8];
+            let mut chunks = r.chunks_exact(8);
+            for c in &mut chunks {
+                for (a, &v) in acc.iter_mut().zip(c) {
+                    *a += v;
+                }
+            }
+            let tail: f32 = chunks.remainder().iter().sum();
+            let inv = 1.0 / (acc.iter().sum::<f32>() + tail);
+            for v in r.iter_mut() {
+                *v *= inv;
             }
         }
-        let tail: f32 = chunks.remainder().iter().sum();
-        let inv = 1.0 / (acc.iter().sum::<f32>() + tail);
-        for v in r.iter_mut() {
-            *v *= inv;
+    }
+}
+
+/// `erf(x)` within 6e-7 (Abramowitz and Stegun 7.1.26, 1.5e-7, plus f32 rounding; on
+/// the kernels' `exp`), without a branch or a call: GELU built on it is within
+/// 2e-7 (1 + |x|) of the exact one (both tested).
+#[inline(always)]
+pub fn erf_f32(x: f32) -> f32 {
+    let a = x.abs();
+    let t = 1.0 / (1.0 + 0.327_591_1 * a);
+    let mut p = 1.061_405_4f32;
+    p = p * t - 1.453_152_1;
+    p = p * t + 1.421_413_8;
+    p = p * t - 0.284_496_74;
+    p = p * t + 0.254_829_6;
+    let y = 1.0 - p * t * exp_f32(-a * a);
+    y.copysign(x)
+}
+
+/// GELU with erf: `x (1 + erf(x / sqrt 2)) / 2`.
+#[inline(always)]
+pub fn gelu_f32(x: f32) -> f32 {
+    0.5 * x * (1.0 + erf_f32(x * std::f32::consts::FRAC_1_SQRT_2))
+}
+
+super::multiversion! {
+    /// GEGLU: each `2 * inner`-long row of `x` is `(a, gate)`; returns `a * gelu(gate)`
+    /// per row, `inner` long.
+    pub fn geglu_rows(x: &[f32], inner: usize) -> Vec<f32> {
+        let mut out = vec![0f32; x.len() / 2];
+        for (r, o) in x.chunks_exact(2 * inner).zip(out.chunks_exact_mut(inner)) {
+            let (a, gate) = r.split_at(inner);
+            for ((o, &a), &g) in o.iter_mut().zip(a).zip(gate) {
+                *o = a * gelu_f32(g);
+            }
         }
+        out
     }
 }
