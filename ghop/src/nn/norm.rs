@@ -130,25 +130,22 @@ crate::ops::multiversion! {
     /// (a fixed order: the same bits whatever runs it).
     fn mean_var(x: &[f32]) -> (f64, f64) {
         let n = x.len() as f64;
-        let mut acc = [0f64; 8];
-        let mut chunks = x.chunks_exact(8);
-        for c in &mut chunks {
-            for (a, &v) in acc.iter_mut().zip(c) {
-                *a += f64::from(v);
-            }
-        }
-        let tail = chunks.remainder().iter().map(|&v| f64::from(v));
-        let mean = (acc.iter().sum::<f64>() + tail.sum::<f64>()) / n;
-        let mut acc = [0f64; 8];
-        let mut chunks = x.chunks_exact(8);
-        for c in &mut chunks {
-            for (a, &v) in acc.iter_mut().zip(c) {
-                *a += (f64::from(v) - mean).powi(2);
-            }
-        }
-        let tail = chunks.remainder().iter().map(|&v| (f64::from(v) - mean).powi(2));
-        (mean, (acc.iter().sum::<f64>() + tail.sum::<f64>()) / n)
+        let mean = lane_sum(x, f64::from) / n;
+        (mean, lane_sum(x, |v| (f64::from(v) - mean).powi(2)) / n)
     }
+}
+
+/// `sum f(v)` over `x` in eight interleaved f64 partial sums, then the tail.
+#[inline(always)]
+fn lane_sum(x: &[f32], f: impl Fn(f32) -> f64) -> f64 {
+    let mut acc = [0f64; 8];
+    let mut chunks = x.chunks_exact(8);
+    for c in &mut chunks {
+        for (a, &v) in acc.iter_mut().zip(c) {
+            *a += f(v);
+        }
+    }
+    acc.iter().sum::<f64>() + chunks.remainder().iter().map(|&v| f(v)).sum::<f64>()
 }
 
 crate::ops::multiversion! {

@@ -295,7 +295,7 @@ pub fn conv3d_im2col(
 }
 
 /// The kernel's taps `(depth, height, width)` in weight order.
-fn taps([kd, kh, kw]: [usize; 3]) -> impl Iterator<Item = (usize, usize, usize)> {
+pub(super) fn taps([kd, kh, kw]: [usize; 3]) -> impl Iterator<Item = (usize, usize, usize)> {
     (0..kd).flat_map(move |a| (0..kh).flat_map(move |b| (0..kw).map(move |e| (a, b, e))))
 }
 

@@ -61,8 +61,8 @@ fn conv_by(xp: &[f32], w: &[f32], bias: Option<&[f32]>, s: &Shape, block: Block)
     assert_eq!(xp.len(), s.b * s.c * zvol);
     assert_eq!(w.len(), s.o * s.c * kvol);
     // Each tap's offset in the padded volume, in weight order.
-    let taps: Vec<usize> = (0..kd)
-        .flat_map(|a| (0..kh).flat_map(move |e| (0..kw).map(move |f| (a * zh + e) * zw + f)))
+    let taps: Vec<usize> = super::conv3d::taps(s.k)
+        .map(|(a, e, f)| (a * zh + e) * zw + f)
         .collect();
     // Each vector's first input index (tap 0), in output order.
     let starts: Vec<usize> = (0..ovol / LANES)
