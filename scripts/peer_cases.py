@@ -23,6 +23,7 @@ def main():
         m = tomllib.load(f)
     base = os.path.dirname(os.path.abspath(manifest))
     meshes = {o["id"]: os.path.join(base, o["mesh"]) for o in m["object"]}
+    scales = {o["id"]: float(o.get("scale", 1.0)) for o in m["object"]}
     gdir = os.path.dirname(os.path.abspath(grasps))
     records = [json.loads(l) for l in open(grasps) if l.strip()]
     cases = []
@@ -31,7 +32,8 @@ def main():
         pose = r.get("object_pose", {})
         rot = np.array(pose.get("rotation", np.eye(3)), dtype=float)
         t = np.array(pose.get("translation", [0, 0, 0]), dtype=float)
-        posed = trimesh.Trimesh(obj.vertices @ rot.T + t, obj.faces, process=False)
+        posed = trimesh.Trimesh((obj.vertices * scales[r["object"]]) @ rot.T + t, obj.faces,
+                                process=False)
         path = os.path.join(out, f"object_{i:03d}.obj")
         posed.export(path, digits=12)
         r["hand"]["path"] = os.path.join(gdir, r["hand"]["path"])

@@ -19,6 +19,11 @@ pub struct DemoArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Full size: two `ghop` grasps per object with G-HOP's own settings (500 SDS
+    /// iterations, ranking over 100 steps x 5 draws) instead of the quick demo's one
+    /// grasp at 10 iterations (minutes instead of seconds; docs/ghop.md has its time).
+    #[arg(long)]
+    full: bool,
 }
 
 pub fn run(a: DemoArgs) -> Result<i32> {
@@ -46,7 +51,7 @@ pub fn run(a: DemoArgs) -> Result<i32> {
     let threads = a
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    generate_baselines(&objects, &grasps, threads)?;
+    generate_baselines(&objects, &grasps, threads, a.full)?;
     let mut code = 0;
     let mut folders = Vec::new();
     for name in ["strict", "grasptta"] {
@@ -84,33 +89,48 @@ pub fn run(a: DemoArgs) -> Result<i32> {
     Ok(code)
 }
 
-/// Grasps per object from each native generator.
+/// Grasps per object from `heuristic` and `random`.
 const BASELINE_GRASPS: usize = 2;
 
-/// The demo's `ghop` settings, cut so that it runs in a couple of minutes on 2 cores:
-/// 60 SDS iterations (G-HOP: 500) and a ranking over 10 respaced steps x 1 draw (G-HOP:
-/// 100 x 5); refinement as G-HOP (101 steps). `graspbench generate --method ghop` uses
-/// the full settings.
-fn demo_ghop_flags() -> crate::generate::GhopFlags {
-    crate::generate::GhopFlags {
-        ghop_iterations: Some(60),
-        rank_steps: Some(10),
+/// `ghop` grasps per object and settings. The quick demo cuts G-HOP so that the whole
+/// demo runs in about a minute on 2 cores: one grasp per object, 10 SDS iterations
+/// (G-HOP: 500), a ranking over 2 respaced steps x 1 draw (G-HOP: 100 x 5), refinement
+/// as G-HOP (101 steps). `--full` (and `graspbench generate --method ghop`) use G-HOP's
+/// settings.
+fn demo_ghop(full: bool) -> (usize, crate::generate::GhopFlags) {
+    if full {
+        return (2, crate::generate::GhopFlags::default());
+    }
+    let flags = crate::generate::GhopFlags {
+        ghop_iterations: Some(10),
+        rank_steps: Some(2),
         rank_draws: Some(1),
         ..Default::default()
-    }
+    };
+    (1, flags)
 }
 
 /// Appends `heuristic`, `random` and `ghop` grasps (seed 0) to the demo's grasp file,
 /// each generated into its own file first.
-fn generate_baselines(objects: &ObjectSet, grasps: &Path, threads: usize) -> Result<()> {
-    let registry = crate::generate::registry_with(&demo_ghop_flags());
+fn generate_baselines(
+    objects: &ObjectSet,
+    grasps: &Path,
+    threads: usize,
+    full: bool,
+) -> Result<()> {
+    let (ghop_grasps, flags) = demo_ghop(full);
+    let registry = crate::generate::registry_with(&flags);
     let dir = grasps.parent().unwrap_or(Path::new("."));
     let mut all = std::fs::read_to_string(grasps)
         .with_context(|| format!("{}: cannot read", grasps.display()))?;
     for method in ["heuristic", "random", "ghop"] {
         let out = dir.join(format!("{method}.jsonl"));
         let opts = harness::generate::GenerateOptions {
-            n: BASELINE_GRASPS,
+            n: if method == "ghop" {
+                ghop_grasps
+            } else {
+                BASELINE_GRASPS
+            },
             seed: 0,
             threads,
             ..Default::default()

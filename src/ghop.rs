@@ -295,7 +295,7 @@ fn train(a: TrainArgs) -> Result<i32> {
         &opts,
         Some(&ckpt),
         |step| {
-            let mut r = ghop::train::SplitMix64(ghop::train::step_seed(seed ^ 0xDA7A, step));
+            let mut r = harness::rng::SplitMix64(ghop::train::step_seed(seed ^ 0xDA7A, step));
             let idx: Vec<u32> = (0..batch).map(|_| r.below(n) as u32).collect();
             let idx = Tensor::from_vec(idx, batch, &Device::Cpu)?;
             Ok((x.index_select(&idx, 0)?, ctx_all.index_select(&idx, 0)?))

@@ -22,7 +22,7 @@ enum Kind {
 pub struct PlotArgs {
     /// What to draw.
     kind: Kind,
-    /// Results folders (contact and thumbnails: one).
+    /// Results folders, or folders holding them (contact and thumbnails: one).
     #[arg(required = true)]
     results: Vec<PathBuf>,
     /// Output file: .png or .svg.
@@ -47,8 +47,11 @@ pub fn run(a: PlotArgs) -> Result<i32> {
     let results = a
         .results
         .iter()
-        .map(|p| reports::load::load(p))
-        .collect::<Result<Vec<_>>>()?;
+        .map(|p| reports::load::load_all(p))
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .flatten()
+        .collect::<Vec<_>>();
     let single = || -> Result<&reports::load::Results> {
         if results.len() != 1 {
             bail!(

@@ -10,11 +10,11 @@ use reports::regress::{compare, junit, markdown, Tolerance};
 
 #[derive(Args)]
 pub struct RegressArgs {
-    /// Results folders of the reference run (matched to --current by protocol, object
-    /// set and method).
+    /// Results folders of the reference run, or folders holding them (matched to
+    /// --current by protocol, object set and method).
     #[arg(long, required = true, num_args = 1..)]
     baseline: Vec<PathBuf>,
-    /// Results folders of the run under test.
+    /// Results folders of the run under test, or folders holding them.
     #[arg(long, required = true, num_args = 1..)]
     current: Vec<PathBuf>,
     /// TOML: `[tolerance]` absolute and `[relative]` tolerances per figure key.
@@ -30,7 +30,11 @@ pub struct RegressArgs {
 
 pub fn run(a: RegressArgs) -> Result<i32> {
     let load = |dirs: &[PathBuf]| -> Result<Vec<_>> {
-        dirs.iter().map(|d| reports::load::load(d)).collect()
+        let nested: Vec<Vec<_>> = dirs
+            .iter()
+            .map(|d| reports::load::load_all(d))
+            .collect::<Result<_>>()?;
+        Ok(nested.into_iter().flatten().collect())
     };
     let tol = match &a.tolerance {
         Some(p) => Tolerance::load(p)?,

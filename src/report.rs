@@ -7,7 +7,8 @@ use clap::Args;
 
 #[derive(Args)]
 pub struct ReportArgs {
-    /// Results folders written by `graspbench eval` (any protocols and object sets).
+    /// Results folders written by `graspbench eval` (any protocols and object sets), or
+    /// folders holding them (as `demo` writes them), each in the order of their names.
     #[arg(required = true)]
     results: Vec<PathBuf>,
     /// md, latex, csv, json or html (default: from --out's extension, else md).
@@ -33,12 +34,13 @@ pub fn run(a: ReportArgs) -> Result<i32> {
     let results = a
         .results
         .iter()
-        .map(|p| {
-            let r = reports::load::load(p)?;
-            match &a.rank_by {
-                Some(key) => reports::load::with_rank_split(&r, key, a.rank_fraction),
-                None => Ok(r),
-            }
+        .map(|p| reports::load::load_all(p))
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .flatten()
+        .map(|r| match &a.rank_by {
+            Some(key) => reports::load::with_rank_split(&r, key, a.rank_fraction),
+            None => Ok(r),
         })
         .collect::<Result<Vec<_>>>()?;
     let text = if format == "html" {

@@ -96,7 +96,7 @@ fn same_bytes_whatever_the_thread_count() {
     }
     let csv = std::fs::read_to_string(a.join("grasps.csv")).unwrap();
     assert!(csv.starts_with(
-        "id,object,method,protocol,status,max_depth_cm,mean_depth_cm,volume_cm3,contact,"
+        "id,object,method,protocol,protocol_version,status,max_depth_cm,mean_depth_cm,volume_cm3,contact,"
     ));
     assert_eq!(csv.lines().count(), 10);
     // Rows in input order.
@@ -181,9 +181,16 @@ fn bad_grasps_are_reported_counted_and_do_not_stop_the_others() {
         text(&o)
     );
     let csv = std::fs::read_to_string(out.join("grasps.csv")).unwrap();
-    let status: Vec<String> = csv::Reader::from_reader(csv.as_bytes())
+    let mut reader = csv::Reader::from_reader(csv.as_bytes());
+    let column = reader
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|h| h == "status")
+        .unwrap();
+    let status: Vec<String> = reader
         .records()
-        .map(|r| r.unwrap()[4].to_string())
+        .map(|r| r.unwrap()[column].to_string())
         .collect();
     let expect = [
         "ok",
@@ -296,6 +303,12 @@ fn manifests_in_toml_and_json_with_a_non_watertight_mesh() {
         r#"{"name":"t","object":[{"id":"t/open_box","mesh":"meshes/open_box.obj","scale":1.0}]}"#,
     )
     .unwrap();
+    // No `name`: the set is named after the file, and the summary says so.
+    std::fs::write(
+        dir.path().join("unnamed.toml"),
+        "[[object]]\nid = \"t/open_box\"\nmesh = \"meshes/open_box.obj\"\n",
+    )
+    .unwrap();
     let grasps = dir.path().join("grasps.jsonl");
     std::fs::write(
         &grasps,
@@ -306,7 +319,7 @@ fn manifests_in_toml_and_json_with_a_non_watertight_mesh() {
         ),
     )
     .unwrap();
-    for m in ["set.toml", "set.json"] {
+    for m in ["set.toml", "set.json", "unnamed.toml"] {
         let out = dir.path().join(format!("out-{m}"));
         let o = graspbench(&[
             "eval",
@@ -323,6 +336,18 @@ fn manifests_in_toml_and_json_with_a_non_watertight_mesh() {
         assert_eq!(t.matches("is not watertight").count(), 1, "{t}");
         let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
         assert!(summary.contains("not watertight"));
+        let summary: serde_json::Value = serde_json::from_str(&summary).unwrap();
+        let named = m != "unnamed.toml";
+        assert_eq!(
+            summary["inputs"]["object_set"],
+            if named { "t" } else { "unnamed" }
+        );
+        let says = summary["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().unwrap().contains("has no `name`"));
+        assert_eq!(says, !named, "{summary}");
     }
 }
 
@@ -347,19 +372,49 @@ fn demo_runs_on_built_in_defaults() {
             .as_f64()
             .unwrap()
     };
-    // The demo places the open hand by signed distance (winding number); both
-    // protocols' own depth tests find the 1.5 mm it aimed for.
+    // The demo places the open hand by signed distance (winding number); `strict`'s
+    // depth test finds the 1.5 mm it aimed for on every object, the legacy ray test
+    // on the flat-faced ones (on the finely tessellated sphere, torus and mug its
+    // determinant offset leaves gaps and overlaps at edges, and some hand vertices far
+    // from the surface count as inside, as in the published code; tests/parity.rs
+    // checks that against the original).
+    let d = mean("strict", "wrap", "max_depth_cm");
+    assert!((d - 0.15).abs() < 0.01, "strict: wrap is {d} cm deep");
+    assert!(mean("strict", "deep", "max_depth_cm") > 4.0 * d);
+    let csv = std::fs::read_to_string(dir.path().join("grasptta/grasps.csv")).unwrap();
+    let mut reader = csv::Reader::from_reader(csv.as_bytes());
+    let headers = reader.headers().unwrap().clone();
+    let col = |name: &str| headers.iter().position(|h| h == name).unwrap();
+    let (id, depth) = (col("id"), col("max_depth_cm"));
+    let mut flat = 0;
+    for r in reader.records().map(Result::unwrap) {
+        for (object, method, want) in [
+            ("box", "wrap", 0.15),
+            ("cylinder", "wrap", 0.15),
+            ("box", "deep", 0.8),
+            ("cylinder", "deep", 0.8),
+        ] {
+            if r[id] == *format!("primitives/{object}/{method}") {
+                let d: f64 = r[depth].parse().unwrap();
+                assert!(
+                    (d - want).abs() < 0.01,
+                    "grasptta: {} is {d} cm deep",
+                    &r[id]
+                );
+                flat += 1;
+            }
+        }
+    }
+    assert_eq!(flat, 4);
     for p in ["strict", "grasptta"] {
-        let d = mean(p, "wrap", "max_depth_cm");
-        assert!((d - 0.15).abs() < 0.01, "{p}: wrap is {d} cm deep");
-        assert!(mean(p, "deep", "max_depth_cm") > 4.0 * d, "{p}");
         assert_eq!(mean(p, "touch", "contact"), 1.0, "{p}");
-        for m in ["touch", "miss"] {
-            assert_eq!(mean(p, m, "sim_success"), 0.0, "{p} {m}");
-        }
-        for m in ["wrap", "deep"] {
-            assert!(mean("strict", m, "sim_success") <= mean("grasptta", m, "sim_success"));
-        }
+        assert_eq!(mean(p, "miss", "sim_success"), 0.0, "{p}");
+    }
+    // A static hand 1 mm short holds nothing under strict (no squeeze, no friction);
+    // under the legacy drop an object that falls onto a palm 1 mm below it stays there.
+    assert_eq!(mean("strict", "touch", "sim_success"), 0.0);
+    for m in ["wrap", "deep"] {
+        assert!(mean("strict", m, "sim_success") <= mean("grasptta", m, "sim_success"));
     }
     // Without the legacy ray test's misses, a hand 2 cm away touches nothing.
     assert_eq!(mean("strict", "miss", "contact"), 0.0);
@@ -376,7 +431,7 @@ fn demo_runs_on_built_in_defaults() {
         .map(|l| serde_json::from_str(l).unwrap())
         .filter(|r: &serde_json::Value| r["method"] == "ghop")
         .collect();
-    assert_eq!(ghop.len(), 10);
+    assert_eq!(ghop.len(), 5, "the quick demo: one ghop grasp per object");
     assert!(ghop
         .iter()
         .all(|r| r["score"].as_f64().is_some_and(f64::is_finite)));

@@ -21,10 +21,10 @@ fn html_report_renders_in_chromium() {
     };
     run(&["demo", "--out", demo.to_str().unwrap()]);
     let html = out.join("report.html");
+    // The demo's folder holds one results folder per protocol.
     run(&[
         "report",
-        demo.join("strict").to_str().unwrap(),
-        demo.join("grasptta").to_str().unwrap(),
+        demo.to_str().unwrap(),
         "--out",
         html.to_str().unwrap(),
     ]);
@@ -35,6 +35,11 @@ fn html_report_renders_in_chromium() {
             "--no-sandbox",
             "--disable-gpu",
             "--hide-scrollbars",
+            // No network: the page is a local file, and CI machines reach no Google hosts.
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--no-first-run",
         ];
         args.extend_from_slice(extra);
         args.push(&url);
@@ -54,8 +59,8 @@ fn html_report_renders_in_chromium() {
     assert_eq!(dom.matches("<table>").count(), 2, "tables");
     assert_eq!(
         dom.matches("<tr>").count(),
-        2 * (1 + 6),
-        "header + 6 methods per table"
+        2 * (1 + 7),
+        "header + 7 methods per table"
     );
     assert!(dom.matches("<svg").count() >= 4, "plots");
     assert!(dom.contains("data:image/png;base64,"), "contact map");
@@ -63,9 +68,9 @@ fn html_report_renders_in_chromium() {
     // A screenshot: the page is drawn (not blank) and its plots are in colour.
     let png = out.join("report.png");
     let shot = format!("--screenshot={}", png.display());
-    browser(&[&shot, "--window-size=1280,2400"]);
+    browser(&[&shot, "--window-size=1400,2400"]);
     let img = image::open(&png).unwrap().to_rgb8();
-    assert_eq!(img.dimensions(), (1280, 2400));
+    assert_eq!(img.dimensions(), (1400, 2400));
     let coloured = img
         .pixels()
         .filter(|p| {

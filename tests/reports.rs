@@ -26,6 +26,24 @@ fn p(path: &Path) -> &str {
     path.to_str().unwrap()
 }
 
+/// `graspbench eval --no-sim` of `grasps` on the built-in primitives.
+fn eval_no_sim(grasps: &Path, protocol: &str, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "eval",
+        "--objects",
+        "builtin:primitives",
+        "--grasps",
+        p(grasps),
+        "--protocol",
+        protocol,
+        "--no-sim",
+        "--out",
+        p(out),
+    ];
+    args.extend_from_slice(extra);
+    graspbench(&args)
+}
+
 /// Per method, the mean of a grasps.csv column over rows that have it.
 fn csv_means(path: &Path, column: &str) -> Vec<(String, f64)> {
     let mut r = csv::Reader::from_path(path).unwrap();
@@ -319,19 +337,10 @@ fn regress_passes_identical_runs_and_fails_a_planted_regression() {
     let grasps =
         harness::demo::write_demo_grasps(&harness::objects::ObjectSet::primitives(), &demo)
             .unwrap();
+    // strict: its winding-number depths are the placement's (0.15 cm for every `wrap`),
+    // so a planted 5 mm is far outside the interval.
     let base = dir.path().join("base");
-    ok(&graspbench(&[
-        "eval",
-        "--objects",
-        "builtin:primitives",
-        "--grasps",
-        p(&grasps),
-        "--protocol",
-        "grasptta",
-        "--no-sim",
-        "--out",
-        p(&base),
-    ]));
+    ok(&eval_no_sim(&grasps, "strict", &base, &[]));
     let regress = |current: &Path| {
         let junit = dir.path().join("junit.xml");
         let o = graspbench(&[
@@ -407,5 +416,104 @@ fn regress_passes_identical_runs_and_fails_a_planted_regression() {
         Some(0),
         "{}",
         String::from_utf8_lossy(&o.stdout)
+    );
+}
+
+/// Rewrites a results folder as graspbench wrote it before protocols had versions:
+/// no `protocol_version` in run.json or the records, no `version` in the summary's
+/// protocol definition (both read as version 1).
+fn as_unversioned(dir: &Path) {
+    let edit = |name: &str, f: &dyn Fn(&mut serde_json::Value)| {
+        let path = dir.join(name);
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        f(&mut v);
+        std::fs::write(&path, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    };
+    edit("run.json", &|v| {
+        v.as_object_mut().unwrap().remove("protocol_version");
+    });
+    if dir.join("summary.json").exists() {
+        edit("summary.json", &|v| {
+            v["protocol"].as_object_mut().unwrap().remove("version");
+        });
+    }
+    let lines: Vec<String> = std::fs::read_to_string(dir.join("grasps.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut r: serde_json::Value = serde_json::from_str(l).unwrap();
+            r.as_object_mut().unwrap().remove("protocol_version");
+            serde_json::to_string(&r).unwrap()
+        })
+        .collect();
+    std::fs::write(dir.join("grasps.jsonl"), lines.join("\n") + "\n").unwrap();
+}
+
+#[test]
+fn results_of_an_older_protocol_version_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let grasps =
+        harness::demo::write_demo_grasps(&harness::objects::ObjectSet::primitives(), dir.path())
+            .unwrap();
+    let eval = |out: &Path, extra: &[&str]| eval_no_sim(&grasps, "grasptta", out, extra);
+    let now = dir.path().join("now");
+    ok(&eval(&now, &[]));
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(now.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run["protocol_version"], 2, "grasptta is at version 2");
+    let old = dir.path().join("old");
+    ok(&eval(&old, &[]));
+    as_unversioned(&old);
+
+    let refused = |o: &Output, what: &str| {
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{what} accepted an older version");
+        assert!(
+            err.contains("version 1") && err.contains("version 2"),
+            "{what}: {err}"
+        );
+    };
+    let o = graspbench(&["regress", "--baseline", p(&old), "--current", p(&now)]);
+    refused(&o, "regress");
+    // Resuming into the old folder.
+    refused(&eval(&old, &[]), "eval (resume)");
+    // Merging an old shard with a new one.
+    let (s1, s2) = (dir.path().join("s1"), dir.path().join("s2"));
+    ok(&eval(&s1, &["--shard", "1/2"]));
+    ok(&eval(&s2, &["--shard", "2/2"]));
+    as_unversioned(&s1);
+    let o = graspbench(&["merge", p(&s1), p(&s2), "--out", p(&dir.path().join("m"))]);
+    refused(&o, "merge");
+}
+
+#[test]
+fn report_reads_a_folder_of_results_folders() {
+    let dir = tempfile::tempdir().unwrap();
+    let grasps =
+        harness::demo::write_demo_grasps(&harness::objects::ObjectSet::primitives(), dir.path())
+            .unwrap();
+    let runs = dir.path().join("runs");
+    for protocol in ["strict", "grasptta"] {
+        ok(&eval_no_sim(&grasps, protocol, &runs.join(protocol), &[]));
+    }
+    let whole = ok(&graspbench(&["report", p(&runs)]));
+    // The same tables as naming the folders, in the order of their names.
+    let named = ok(&graspbench(&[
+        "report",
+        p(&runs.join("grasptta")),
+        p(&runs.join("strict")),
+    ]));
+    assert_eq!(whole, named);
+    assert!(
+        whole.contains("grasptta") && whole.contains("strict"),
+        "{whole}"
+    );
+    // A folder with neither a summary nor results folders inside says what to do.
+    let o = graspbench(&["report", p(dir.path())]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("no results folder inside"),
+        "{err}"
     );
 }

@@ -2,6 +2,7 @@
 //! (`heuristic`, `random`) and adapters that read other methods' and datasets' outputs.
 
 pub mod adapters;
+pub mod hand_frame;
 pub mod heuristic;
 pub mod random;
 

@@ -4,7 +4,8 @@
 
 use std::time::Instant;
 
-use baselines::heuristic::{frame, Heuristic, Planner};
+use baselines::hand_frame::frame;
+use baselines::heuristic::{Heuristic, Planner};
 use baselines::random::RandomGrasps;
 use harness::generate::{grasp_seed, GenerateOptions, GraspGenerator, Target};
 use harness::geometry::{SurfaceMesh, WindingMesh};
@@ -132,11 +133,11 @@ fn random_grasps_touch_less_often_than_heuristic_ones() {
 /// record's hand built by the harness has the vertices the planner planned with.
 #[test]
 fn planner_posing_matches_the_harness() {
-    use baselines::heuristic::HandConfig;
-    use baselines::random::Rng;
+    use baselines::hand_frame::HandConfig;
+    use harness::rng::SplitMix64;
     for side in [Side::Right, Side::Left] {
         let hand = frame(side);
-        let mut rng = Rng::new(5);
+        let mut rng = SplitMix64::seeded(5);
         for _ in 0..4 {
             let mut flex = [0.0; 15];
             for (j, f) in flex.iter_mut().enumerate() {

@@ -219,7 +219,7 @@ pub fn ddim_sample<C, D: Denoiser<C>>(
 /// SplitMix64), the same on every device and thread count.
 pub fn seeded_noise(shape: &[usize], seed: u64, dtype: DType, device: &Device) -> Result<Tensor> {
     let n: usize = shape.iter().product();
-    let mut rng = harness::summary::SplitMix64(seed);
+    let mut rng = harness::rng::SplitMix64(seed);
     let mut next = || rng.next_f64();
     let mut v = Vec::with_capacity(n + 1);
     while v.len() < n {

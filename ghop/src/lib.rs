@@ -44,3 +44,23 @@ pub fn device(name: &str) -> anyhow::Result<candle_core::Device> {
     }
     Ok(candle_core::Device::new_cuda(ordinal)?)
 }
+
+#[cfg(test)]
+mod tests {
+    /// G-HOP is a method of its own: it shares infrastructure with the baselines
+    /// through the harness, never by importing them (its tests may use them).
+    #[test]
+    fn the_library_does_not_depend_on_the_baselines() {
+        let manifest = include_str!("../Cargo.toml");
+        let start = manifest
+            .find("\n[dependencies]")
+            .expect("a [dependencies] table");
+        let rest = &manifest[start + 1..];
+        let table = &rest[..rest[1..].find("\n[").map_or(rest.len(), |i| i + 1)];
+        assert!(table.lines().any(|l| l.starts_with("harness")), "{table}");
+        assert!(
+            !table.lines().any(|l| l.starts_with("baselines")),
+            "{table}"
+        );
+    }
+}

@@ -4,7 +4,6 @@
 
 use std::sync::OnceLock;
 
-use baselines::random::Rng;
 use candle_core::{DType, Device, Tensor, Var};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use harness::generate::{GenerateOptions, GraspGenerator, Prepared, Target};
@@ -13,6 +12,7 @@ use harness::hand::mano::Side;
 use harness::mesh::Vec3;
 use harness::placement::SignedDistance;
 use harness::pose::Pose;
+use harness::rng::SplitMix64;
 use harness::{Error, Result};
 
 use crate::diffusion::{seeded_noise, Denoiser, Guided, GUIDANCE};
@@ -303,7 +303,7 @@ fn object_to_hand(
 /// One sample's SDS state: its generator (its own draws, in the order a lone run makes
 /// them) and its loss trace's ends.
 struct Sample {
-    rng: Rng,
+    rng: SplitMix64,
     loss_first: f64,
     loss_last: f64,
 }
@@ -326,7 +326,7 @@ pub fn sds(
     let mut samples: Vec<Sample> = seeds
         .iter()
         .map(|&s| Sample {
-            rng: Rng::new(s),
+            rng: SplitMix64::seeded(s),
             loss_first: f64::NAN,
             loss_last: f64::NAN,
         })

@@ -28,7 +28,7 @@ pub const TEXT_DROP: f64 = 0.2;
 pub const GRAD_CLIP: f64 = 10.0;
 
 /// The generator of every draw here (t, text drop, noise seeds), as elsewhere in graspbench.
-pub use harness::summary::SplitMix64;
+use harness::rng::SplitMix64;
 
 /// The seed of step `step` of a run seeded `seed`: independent of how the run was
 /// split into sessions, so resuming repeats the same draws.

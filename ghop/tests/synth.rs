@@ -30,7 +30,8 @@ fn keypoints(p: &Prior, art: &Tensor) -> Vec<Vec<f32>> {
 
 /// A grasp of the sphere by the heuristic planner (seeded).
 fn heuristic_grasp(mesh: &Mesh, seed: u64) -> GraspRecord {
-    use baselines::heuristic::{frame, Planner};
+    use baselines::hand_frame::frame;
+    use baselines::heuristic::Planner;
     let planner = Planner::new(mesh, "sphere").unwrap();
     let hand = frame(Side::Right);
     let plan = planner.plan(hand, seed);

@@ -18,7 +18,8 @@ use candle_core::{DType, Device, Result, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use ghop::diffusion::{ddim_sample, seeded_noise, Denoiser, Guided, Schedule};
 use ghop::nn::{Resample, UNet3d, UNetConfig};
-use ghop::train::{diffusion_loss, reseed_parameters, step_seed, AdamW, SplitMix64};
+use ghop::train::{diffusion_loss, reseed_parameters, step_seed, AdamW};
+use harness::rng::SplitMix64;
 
 const S: usize = 2;
 const MU: f64 = 0.5;

@@ -4,7 +4,7 @@
 
 use std::sync::{Arc, OnceLock};
 
-use crate::geometry::parity::RAY_DIRECTION;
+use crate::geometry::parity::{Precision, TrimeshContains};
 use crate::geometry::{ParityMesh, SurfaceMesh, WindingMesh};
 use crate::grasp::GraspRecord;
 use crate::hand::{hand_model, HandContext, HandMesh};
@@ -109,7 +109,10 @@ pub struct EvalOptions {
 }
 
 impl EvalOptions {
-    /// The decomposition a protocol's drop test uses.
+    /// The decomposition a protocol's drop test uses. One for every protocol with the
+    /// same vertex cap, so protocols share the cached hulls: pybullet's own call (V-HACD 2
+    /// at 10 voxels, voxel-corner hulls) agreed with pybullet's outcomes less often than
+    /// exact hulls at resolution 64 (docs/protocols.md, Drop tests).
     pub fn decomposition_for(&self, protocol: &Protocol) -> sim::DecompositionParams {
         sim::DecompositionParams {
             max_hull_vertices: protocol.max_hull_vertices,
@@ -177,7 +180,7 @@ impl<'a> Evaluator<'a> {
                     (self.warn)(format!(
                         "object `{id}` is not watertight; its inside test ({}) may misjudge points near its holes",
                         match self.protocol.inside {
-                            InsideTest::Parity => "ray parity, as the published code",
+                            InsideTest::Parity | InsideTest::PlainParity => "ray parity, as the published code",
                             InsideTest::WindingNumber => "winding number, robust to holes",
                             InsideTest::PseudoNormal => "pseudo-normal sign, as the published code",
                         }
@@ -237,17 +240,23 @@ fn score(
         .map(|v| pose.apply_inverse(*v))
         .collect();
 
-    // Inside test of the hand vertices against the object, in the object's frame.
-    let rotated_parity;
+    // Inside test of the hand vertices against the object. The parity test runs where
+    // the original does, on the object posed into the hand's frame (GraspTTA's in f32).
+    let posed_parity;
     let inside: Vec<bool> = match p.inside {
-        InsideTest::Parity => {
-            let pm = if pose.is_identity_rotation() {
+        InsideTest::Parity | InsideTest::PlainParity => {
+            let precision = match p.inside {
+                InsideTest::Parity => Precision::Torch32,
+                _ => Precision::Plain64,
+            };
+            let pm = if pose.is_identity() && precision == Precision::Torch32 {
                 object.parity()
             } else {
-                rotated_parity = ParityMesh::new(&object.mesh, pose.rotate_inverse(RAY_DIRECTION));
-                &rotated_parity
+                posed_parity =
+                    ParityMesh::new(&object.mesh.map_vertices(|v| pose.apply(*v)), precision);
+                &posed_parity
             };
-            local.iter().map(|v| pm.contains(*v)).collect()
+            hand.vertices.iter().map(|v| pm.contains(*v)).collect()
         }
         InsideTest::WindingNumber => local
             .iter()
@@ -287,12 +296,13 @@ fn score(
             hand: faces,
         } => {
             let hm = pick(hand, faces);
-            let pm = ParityMesh::new(&hm, RAY_DIRECTION);
+            // The published code asks trimesh: `hand_mesh.contains(voxel centres)`.
+            let inside = TrimeshContains::new(&hm);
             let pts = object.shell_points(pitch_m)?;
             shell_volume(
                 pts.iter().map(|q| pose.apply(*q)),
                 &hm.aabb(),
-                |c| pm.contains(c),
+                |c| inside.contains(c),
                 pitch_m,
             )
         }
@@ -307,8 +317,9 @@ fn score(
         VolumeRule::ObjectVoxels { n, hand: faces } => {
             let hm = pick(hand, faces);
             let (centres, voxel) = object.filled_voxels(n)?;
-            // OakInk's check_mesh_contains: ray parity against the watertight hand.
-            let pm = ParityMesh::new(&hm, RAY_DIRECTION);
+            // OakInk's check_mesh_contains: ray parity against the watertight hand
+            // (libmesh's test, which has no determinant offset).
+            let pm = ParityMesh::new(&hm, Precision::Plain64);
             let reach = hm.aabb();
             let count = centres
                 .iter()
@@ -425,6 +436,9 @@ fn simulate(
     hand: &HandMesh,
 ) -> Result<SimOutcome, String> {
     let p = ev.protocol;
+    // Decomposed once per object in its own frame (GraspTTA runs V-HACD on the posed
+    // mesh; exact hulls at resolution 64 barely depend on the pose, and a cached
+    // decomposition is what makes a warm run fast).
     let body = object.body(&ev.cache, &ev.options.decomposition_for(p))?;
     let hm = pick(hand, p.sim_hand);
     let fail = |mode: &str, e: String, directions| SimOutcome {
@@ -440,7 +454,11 @@ fn simulate(
         success: None,
         directions,
     };
-    let static_hand = match sim::StaticHand::new(&hm.vertices, &hm.faces) {
+    let sides = match p.sim {
+        SimRule::Strict => sim::DropParams::strict([0.0; 3]).hand_sides,
+        _ => sim::DropParams::legacy([0.0; 3]).hand_sides,
+    };
+    let static_hand = match sim::StaticHand::with_sides(&hm.vertices, &hm.faces, sides) {
         Ok(h) => h,
         Err(e) => return Ok(fail(mode_name(p.sim), e.to_string(), vec![])),
     };

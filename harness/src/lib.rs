@@ -1,5 +1,5 @@
 //! graspbench's core: grasp records, object sets, hand models, geometry, metrics,
-//! protocols and the evaluation pipeline. See `shared/ARCHITECTURE.md` for the map.
+//! protocols and the evaluation pipeline. See `docs/architecture.md` for the map.
 
 pub mod data;
 pub mod demo;
@@ -20,6 +20,7 @@ pub mod prepared;
 pub mod primitives;
 pub mod protocol;
 pub mod results;
+pub mod rng;
 pub mod summary;
 pub mod sweep;
 

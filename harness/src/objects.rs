@@ -103,13 +103,18 @@ pub struct ObjectSet {
     /// What the user passed: a manifest path or `builtin:NAME`.
     pub source: String,
     pub objects: Vec<ObjectSpec>,
+    /// What a run's summary should say about how the set was read (e.g. a name that
+    /// was not given).
+    pub notes: Vec<String>,
     index: HashMap<String, usize>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Manifest {
-    name: String,
+    /// Defaults to the manifest's file stem.
+    #[serde(default)]
+    name: Option<String>,
     #[serde(alias = "objects")]
     object: Vec<ManifestEntry>,
 }
@@ -213,8 +218,21 @@ impl ObjectSet {
                 analytic_volume: None,
             });
         }
-        ObjectSet::new(manifest.name, path.display().to_string(), objects)
-            .map_err(|m| Error::file(path, m))
+        let mut notes = vec![];
+        let name = manifest.name.unwrap_or_else(|| {
+            let stem = path
+                .file_stem()
+                .map_or_else(|| "objects".into(), |s| s.to_string_lossy().into_owned());
+            notes.push(format!(
+                "{}: the object manifest has no `name`; the set is named `{stem}` after its file",
+                path.display()
+            ));
+            stem
+        });
+        let mut set = ObjectSet::new(name, path.display().to_string(), objects)
+            .map_err(|m| Error::file(path, m))?;
+        set.notes = notes;
+        Ok(set)
     }
 
     fn new(
@@ -232,6 +250,7 @@ impl ObjectSet {
             name,
             source,
             objects,
+            notes: vec![],
             index,
         })
     }

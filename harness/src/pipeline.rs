@@ -102,6 +102,9 @@ pub struct RunConfig {
     pub schema: String,
     pub version: String,
     pub protocol: String,
+    /// Runs written before protocols had versions are version 1.
+    #[serde(default = "crate::results::first_version")]
+    pub protocol_version: u32,
     pub objects: String,
     pub grasps_sha256: String,
     pub simulate: bool,
@@ -165,6 +168,7 @@ pub fn run(
         schema: "graspbench.run/v1".into(),
         version: crate::VERSION.into(),
         protocol: protocol.name.into(),
+        protocol_version: protocol.version,
         objects: objects.source.clone(),
         grasps_sha256,
         simulate: options.simulate,
@@ -192,7 +196,7 @@ pub fn run(
             .map_err(|e| Error::file(&csv_path, e))?,
     );
 
-    let warnings = std::sync::Mutex::new(Vec::<String>::new());
+    let warnings = std::sync::Mutex::new(objects.notes.clone());
     let warn = |m: String| {
         progress.warn(&m);
         warnings.lock().unwrap().push(m);
@@ -349,6 +353,7 @@ fn score_line(
         schema: RESULT_SCHEMA.into(),
         version: crate::VERSION.into(),
         protocol: protocol.name.into(),
+        protocol_version: protocol.version,
         id: here.clone(),
         object: String::new(),
         method: "unknown".into(),
@@ -461,6 +466,18 @@ pub fn merge(shard_dirs: &[PathBuf], out_dir: &Path) -> Result<RunReport> {
             .map(Shard::parse)
             .transpose()?
             .ok_or_else(|| Error::file(dir, "not a shard's results (its run.json has no shard)"))?;
+        if p.config.protocol_version != first.config.protocol_version {
+            return Err(Error::file(
+                dir,
+                format!(
+                    "holds protocol `{}` version {} but {} holds version {}; results of different protocol versions are never merged: rescore the older shards with this graspbench",
+                    p.config.protocol,
+                    p.config.protocol_version,
+                    shard_dirs[0].display(),
+                    first.config.protocol_version
+                ),
+            ));
+        }
         let whole = |c: &RunConfig| RunConfig {
             shard: None,
             ..c.clone()
@@ -568,6 +585,15 @@ fn check_or_write_config(out_dir: &Path, config: &RunConfig) -> Result<()> {
                 format!("unreadable run record ({e}); use a new --out folder"),
             )
         })?;
+        if old.protocol == config.protocol && old.protocol_version != config.protocol_version {
+            return Err(Error::file(
+                out_dir,
+                format!(
+                    "holds results of protocol `{}` version {}, and this graspbench scores version {}; results of different protocol versions are never mixed: use a new --out folder",
+                    old.protocol, old.protocol_version, config.protocol_version
+                ),
+            ));
+        }
         if &old != config {
             return Err(Error::file(
                 out_dir,

@@ -23,8 +23,8 @@ impl Pose {
         translation: [0.0; 3],
     };
 
-    pub fn is_identity_rotation(&self) -> bool {
-        self.rotation == Pose::IDENTITY.rotation
+    pub fn is_identity(&self) -> bool {
+        *self == Pose::IDENTITY
     }
 
     pub fn rotate(&self, v: Vec3) -> Vec3 {

@@ -4,7 +4,7 @@
 
 use std::sync::{Arc, OnceLock};
 
-use crate::geometry::parity::RAY_DIRECTION;
+use crate::geometry::parity::Precision;
 use crate::geometry::voxel::subdivide_to_size;
 use crate::geometry::{ParityMesh, SurfaceMesh, WindingMesh};
 use crate::mesh::{Mesh, Vec3};
@@ -45,11 +45,12 @@ impl PreparedObject {
         })
     }
 
-    /// Parity structure for the protocol's ray direction in the object's own frame
-    /// (valid for grasps whose object rotation is the identity).
+    /// The penetration test's parity structure (f32, as GraspTTA runs it) for the
+    /// object as it lies in its own frame (valid for grasps whose object pose is the
+    /// identity; others pose the mesh first, as the original sees it).
     pub fn parity(&self) -> &ParityMesh {
         self.parity
-            .get_or_init(|| ParityMesh::new(&self.mesh, RAY_DIRECTION))
+            .get_or_init(|| ParityMesh::new(&self.mesh, Precision::Torch32))
     }
 
     pub fn winding(&self) -> &WindingMesh {

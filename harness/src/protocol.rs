@@ -1,6 +1,6 @@
 //! Named protocols: each published evaluation is a fixed set of parameters, and adding
 //! one is a new entry in [`PROTOCOLS`], not new plumbing. Definitions:
-//! `shared/PROTOCOLS.md` and `docs/protocols.md`.
+//! `docs/protocols.md`.
 
 use serde::Serialize;
 
@@ -9,8 +9,12 @@ use crate::error::{Error, Result};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum InsideTest {
-    /// ObMan/GraspTTA ray parity (wrong on open and self-intersecting meshes).
+    /// ObMan/GraspTTA ray parity (wrong on open and self-intersecting meshes), as
+    /// their code computes it: float32, with its determinant offset.
     Parity,
+    /// The same ray parity in plain float64 with no offset: OakInk's
+    /// `check_mesh_contains` (libmesh's ray test) comes closest to this.
+    PlainParity,
     /// Generalized winding number >= 0.5.
     WindingNumber,
     /// Sign of the closest feature's pseudo-normal (libigl's `signed_distance`, HALO).
@@ -71,6 +75,10 @@ pub enum SimRule {
 #[derive(Clone, Debug, Serialize)]
 pub struct Protocol {
     pub name: &'static str,
+    /// Bumped whenever the protocol's numbers change for the same input; results of
+    /// different versions are never merged, resumed or compared. History: the
+    /// protocols page of the docs.
+    pub version: u32,
     pub summary: &'static str,
     /// Inside test for hand vertices against the object and for volume points.
     pub inside: InsideTest,
@@ -93,6 +101,9 @@ pub struct Protocol {
 /// GraspTTA/ObMan's evaluation code, the base of the legacy protocols.
 const GRASPTTA: Protocol = Protocol {
     name: "grasptta",
+    // 2: the parity test mirrors the original (determinant offset, f32, the direction
+    // as written).
+    version: 2,
     summary: "GraspTTA/ObMan code: parity inside test, 5 mm object-surface voxels inside the open hand, 35-step legacy drop",
     inside: InsideTest::Parity,
     depth: DepthRule::Surface,
@@ -109,6 +120,7 @@ const GRASPTTA: Protocol = Protocol {
 pub const PROTOCOLS: &[Protocol] = &[
     Protocol {
         name: "strict",
+        version: 1,
         summary: "graspbench's corrected protocol: closed hand, winding-number inside test, filled 1 mm voxels, six-direction 1 s drop test",
         inside: InsideTest::WindingNumber,
         depth: DepthRule::Surface,
@@ -129,6 +141,7 @@ pub const PROTOCOLS: &[Protocol] = &[
     },
     Protocol {
         name: "halo",
+        version: 1,
         summary: "HALO / Grasping Field code: pseudo-normal sign, penetration of the deepest hand vertex, 1 mm grid over the boxes' overlap inside both the sealed hand and the object, contact = penetration; no drop test",
         inside: InsideTest::PseudoNormal,
         depth: DepthRule::Surface,
@@ -143,6 +156,7 @@ pub const PROTOCOLS: &[Protocol] = &[
     Protocol {
         name: "oakink",
         summary: "OakInk grasp-generation code: parity inside test, depth to the nearest object vertex, the object's 128^3 filled voxels inside the closed hand, legacy drop with displacement from the origin",
+        inside: InsideTest::PlainParity,
         depth: DepthRule::NearestVertex,
         volume: VolumeRule::ObjectVoxels { n: 128, hand: HandFaces::Closed },
         sim_hand: HandFaces::Closed,

@@ -57,6 +57,9 @@ pub struct GraspResult {
     pub schema: String,
     pub version: String,
     pub protocol: String,
+    /// The protocol's version (results written before versions existed are 1).
+    #[serde(default = "first_version")]
+    pub protocol_version: u32,
     pub id: String,
     pub object: String,
     pub method: String,
@@ -72,6 +75,11 @@ pub struct GraspResult {
     pub figures: Option<Figures>,
 }
 
+/// The version of results and runs that carry none.
+pub fn first_version() -> u32 {
+    1
+}
+
 impl GraspResult {
     pub fn is_ok(&self) -> bool {
         self.status == "ok"
@@ -84,6 +92,7 @@ pub const CSV_COLUMNS: &[&str] = &[
     "object",
     "method",
     "protocol",
+    "protocol_version",
     "status",
     "max_depth_cm",
     "mean_depth_cm",
@@ -111,6 +120,7 @@ pub fn csv_row(r: &GraspResult) -> Vec<String> {
         r.object.clone(),
         r.method.clone(),
         r.protocol.clone(),
+        r.protocol_version.to_string(),
         r.status.clone(),
         num(f.map(|f| f.max_depth_cm)),
         num(f.map(|f| f.mean_depth_cm)),

@@ -7,6 +7,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use crate::results::GraspResult;
+use crate::rng::SplitMix64;
 
 pub const SUMMARY_SCHEMA: &str = "graspbench.summary/v1";
 /// Bootstrap resamples and seed: part of the definition of the interval.
@@ -215,31 +216,6 @@ pub fn quantile(sorted: &[f64], q: f64) -> f64 {
         sorted[i] + frac * (sorted[i + 1] - sorted[i])
     } else {
         sorted[i]
-    }
-}
-
-/// A small, explicit generator, so the interval never depends on a crate's version.
-/// Public so that other bootstrap intervals (e.g. of a difference of means) draw from the
-/// same stream definition.
-pub struct SplitMix64(pub u64);
-
-impl SplitMix64 {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform index in `0..n`.
-    pub fn below(&mut self, n: usize) -> usize {
-        ((self.next_u64() as u128 * n as u128) >> 64) as usize
-    }
-
-    /// Uniform in [0, 1) with 53 bits.
-    pub fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
 }
 

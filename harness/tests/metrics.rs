@@ -6,7 +6,7 @@ mod common;
 use std::f64::consts::PI;
 
 use common::{score, score_posed, translated};
-use harness::geometry::parity::RAY_DIRECTION;
+use harness::geometry::parity::{Precision, RAY_DIRECTION};
 use harness::geometry::{ParityMesh, WindingMesh};
 use harness::mesh::{dot, norm, Mesh};
 use harness::pose::Pose;
@@ -168,15 +168,30 @@ fn rng(seed: u64) -> impl FnMut() -> f64 {
     }
 }
 
+/// On closed meshes plain parity is the winding number's answer. GraspTTA's test
+/// (f32, determinant offset) is too, except for rays within the offset's reach of an
+/// edge, where the offset opens gaps between front-facing triangles and overlaps
+/// between back-facing ones: on these fine meshes (|det| ~ 1e-5) a fraction of a
+/// percent of random points.
 #[test]
 fn inside_tests_agree_on_closed_meshes() {
     for m in [torus(0.05, 0.02, 48, 24), mug(64), icosphere(0.05, 3)] {
-        let (p, w) = (ParityMesh::new(&m, RAY_DIRECTION), WindingMesh::new(&m));
+        let (plain, torch, w) = (
+            ParityMesh::new(&m, Precision::Plain64),
+            ParityMesh::new(&m, Precision::Torch32),
+            WindingMesh::new(&m),
+        );
         let mut r = rng(3);
+        let mut differ = 0;
         for _ in 0..4000 {
             let q = [r() * 0.2, r() * 0.2, r() * 0.2 + 0.04];
-            assert_eq!(p.contains(q), w.contains(q), "{q:?}");
+            assert_eq!(plain.contains(q), w.contains(q), "{q:?}");
+            differ += usize::from(torch.contains(q) != w.contains(q));
         }
+        assert!(
+            differ <= 20,
+            "GraspTTA's test differs on {differ} of 4000 points"
+        );
     }
 }
 
@@ -199,7 +214,7 @@ fn inside_tests_differ_on_an_open_mesh() {
     let open = Mesh::new(full.vertices.clone(), faces);
     assert!(!open.is_watertight());
     let (p, w) = (
-        ParityMesh::new(&open, RAY_DIRECTION),
+        ParityMesh::new(&open, Precision::Torch32),
         WindingMesh::new(&open),
     );
     let centre = [0.001, -0.002, 0.0005];

@@ -360,8 +360,13 @@ fn an_open_hand_grasp_scores_under_every_protocol() {
         let f = ev.evaluate(&record, &HandContext::default()).unwrap();
         // Placed 1.5 mm into the sphere (radius 4 cm) and touching it; a depth to the
         // nearest object vertex (oakink) is at least that.
+        // GraspTTA's ray test (f32, determinant offset) also counts some vertices far
+        // from the finely tessellated sphere as inside, as the published code does:
+        // under it the depth is at least the placement's.
         let depth = f.max_depth_cm;
+        let graspttas = protocol.inside == harness::protocol::InsideTest::Parity;
         let ok = match protocol.depth {
+            harness::protocol::DepthRule::Surface if graspttas => depth > 0.145,
             harness::protocol::DepthRule::Surface => (depth - 0.15).abs() < 0.005,
             harness::protocol::DepthRule::NearestVertex => depth > 0.145,
         };

@@ -228,7 +228,9 @@ thead th { border-top: 2px solid #222; border-bottom: 1px solid #222; }
 tbody tr:last-child td { border-bottom: 2px solid #222; }
 .plots { display: flex; flex-wrap: wrap; gap: 1em; }
 figure { margin: 0; }
-figure svg, figure img { max-width: 580px; height: auto; border: 1px solid #ddd; }
+figure svg, figure img { height: auto; border: 1px solid #ddd; }
+figure svg { max-width: 100%; }
+figure img { max-width: 580px; }
 figcaption { font-size: 0.85em; color: #555; }
 pre { background: #f6f6f6; padding: 0.6em; font-size: 0.8em; overflow-x: auto; }
 .meta { color: #555; }

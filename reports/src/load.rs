@@ -26,6 +26,29 @@ impl Results {
     }
 }
 
+/// Reads what a user names on the command line: a results folder (or its
+/// `summary.json`), or a folder that holds results folders (as `graspbench demo` and
+/// `sweep` write them), each of those in the order of their names.
+pub fn load_all(path: &Path) -> Result<Vec<Results>> {
+    if path.is_file() || path.join(SUMMARY_FILE).exists() || !path.is_dir() {
+        return Ok(vec![load(path)?]);
+    }
+    let entries = std::fs::read_dir(path)
+        .with_context(|| format!("{}: cannot read the folder", path.display()))?;
+    let mut inner: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join(SUMMARY_FILE).is_file())
+        .collect();
+    if inner.is_empty() {
+        bail!(
+            "{}: no {SUMMARY_FILE}, and no results folder inside; point to a folder written by `graspbench eval` (or finish that run)",
+            path.display()
+        );
+    }
+    inner.sort();
+    inner.iter().map(|p| load(p)).collect()
+}
+
 /// Reads a results folder, or the folder holding a given `summary.json`.
 pub fn load(path: &Path) -> Result<Results> {
     let dir = if path.is_file() {

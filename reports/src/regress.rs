@@ -39,7 +39,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use harness::summary::{quantile, SplitMix64, BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED};
+use harness::rng::SplitMix64;
+use harness::summary::{quantile, BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED};
 use serde::Serialize;
 
 use crate::columns::{Better, Column, COLUMNS};
@@ -327,6 +328,14 @@ fn definition(r: &Results) -> serde_json::Value {
     v
 }
 
+/// A definition's `version` (summaries written before versions existed are 1).
+fn protocol_version(definition: &serde_json::Value) -> u64 {
+    definition
+        .get("version")
+        .and_then(serde_json::Value::as_u64)
+        .unwrap_or(1)
+}
+
 fn check_protocols(baseline: &[Results], current: &[Results]) -> Result<()> {
     let by_set = |side: &[Results]| {
         let mut m: BTreeMap<String, Vec<usize>> = BTreeMap::new();
@@ -361,6 +370,15 @@ fn check_protocols(baseline: &[Results], current: &[Results]) -> Result<()> {
         for x in &b {
             for y in c.iter().filter(|y| y.protocol() == x.protocol()) {
                 let (dx, dy) = (definition(x), definition(y));
+                let (vx, vy) = (protocol_version(&dx), protocol_version(&dy));
+                if vx != vy {
+                    bail!(
+                        "protocol version mismatch: `{}` is version {vx} in baseline {} and version {vy} in current {}; results of different protocol versions are never compared: rescore the older run with this graspbench",
+                        x.protocol(),
+                        x.dir.display(),
+                        y.dir.display(),
+                    );
+                }
                 if dx != dy {
                     let mut fields: Vec<String> = Vec::new();
                     if let (Some(ox), Some(oy)) = (dx.as_object(), dy.as_object()) {

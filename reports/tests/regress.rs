@@ -46,6 +46,7 @@ fn grasp(protocol: &str, method: &str, i: usize, v: Vals) -> GraspResult {
         schema: RESULT_SCHEMA.into(),
         version: harness::VERSION.into(),
         protocol: protocol.into(),
+        protocol_version: 1,
         id: format!("primitives/sphere/{method}/{i}"),
         object: "primitives/sphere".into(),
         method: method.into(),

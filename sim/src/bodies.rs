@@ -4,8 +4,9 @@
 use parry3d::shape::TriMeshFlags;
 use rapier3d::math::{Matrix, Pose, Vector};
 use rapier3d::prelude::{MassProperties, SharedShape};
+use serde::{Deserialize, Serialize};
 
-use crate::drop_test::Mass;
+use crate::drop_test::{Inertia, Mass};
 use crate::{mesh, Decomposition, SimError};
 
 /// The object as a rigid body's shape and mass distribution. Its frame is the object mesh's
@@ -22,6 +23,8 @@ pub struct ObjectBody {
     /// Hulls at unit density, inertia about the vertex mean (the body frame's origin).
     at_vertex_mean: MassProperties,
     volume_hint: Option<f64>,
+    /// The hulls' bounding box in the body frame (min, max).
+    aabb: (Vector, Vector),
 }
 
 impl ObjectBody {
@@ -69,7 +72,9 @@ impl ObjectBody {
             return Err(no_hull);
         }
         let at_vertex_mean = shifted_to_origin(&at_centroid);
+        let b = shape.compute_local_aabb();
         Ok(Self {
+            aabb: (b.mins, b.maxs),
             shape,
             vertex_mean,
             hull_count,
@@ -104,10 +109,17 @@ impl ObjectBody {
         &self.shape
     }
 
+    /// The hulls' bounding box in the body frame (origin at the vertex mean).
+    pub(crate) fn local_aabb(&self) -> (Vector, Vector) {
+        self.aabb
+    }
+
     /// Mass, centre of mass (body frame) and inertia for a mass model: [`Mass::Fixed`] puts
     /// the centre of mass at the vertex mean, as the legacy code does, with the hulls'
     /// inertia about that point; [`Mass::Density`] uses the hulls' own centroid.
-    pub(crate) fn mass_properties(&self, mass: &Mass) -> MassProperties {
+    /// [`Inertia::BoundingBox`] replaces the inertia by that of the hulls' bounding box,
+    /// about the centre of mass, as bullet's `btCompoundShape::calculateLocalInertia`.
+    pub(crate) fn mass_properties(&self, mass: &Mass, inertia: Inertia) -> MassProperties {
         let (mut props, kg) = match *mass {
             Mass::Fixed { kg } => (self.at_vertex_mean, kg),
             Mass::Density { kg_per_m3 } => (
@@ -116,6 +128,16 @@ impl ObjectBody {
             ),
         };
         props.set_mass(kg as f32, true);
+        if inertia == Inertia::BoundingBox {
+            let l = self.aabb.1 - self.aabb.0;
+            let m = kg as f32 / 12.0;
+            let diag = Vector::new(
+                m * (l.y * l.y + l.z * l.z),
+                m * (l.x * l.x + l.z * l.z),
+                m * (l.x * l.x + l.y * l.y),
+            );
+            props = MassProperties::new(props.local_com, kg as f32, diag);
+        }
         props
     }
 }
@@ -132,29 +154,72 @@ fn shifted_to_origin(props: &MassProperties) -> MassProperties {
     )
 }
 
-/// The hand as a static, concave, oriented triangle mesh (infinite mass). Built once per
-/// grasp and reused for each drop of that grasp.
+/// How the hand's triangles push: outward only, or either way.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HandSides {
+    /// Oriented (pseudo-normals) with internal edges fixed: each triangle's contact
+    /// normal stays within its outward cone. Without it, the triangles of a finger sunk
+    /// into the object push the hulls every which way, and with friction 9 any such
+    /// finger glued the object in place, even hanging under it alone.
+    Outward,
+    /// Plain triangles that push along whichever side the object is on, as bullet's
+    /// concave `GEOM_FORCE_CONCAVE_TRIMESH` mesh does.
+    TwoSided,
+}
+
+/// The hand as a static, concave triangle mesh (infinite mass). Built once per grasp and
+/// reused for each drop of that grasp.
 #[derive(Clone)]
 pub struct StaticHand {
     shape: SharedShape,
+    aabb: (Vector, Vector),
 }
 
 impl StaticHand {
-    /// Builds the hand from its scene-frame mesh (metres). Faces must wind outward.
+    /// Builds the hand from its scene-frame mesh (metres), pushing outward (faces must
+    /// wind outward).
     pub fn new(vertices: &[[f64; 3]], faces: &[[u32; 3]]) -> Result<Self, SimError> {
+        Self::with_sides(vertices, faces, HandSides::Outward)
+    }
+
+    /// Builds the hand with the given kind of triangles.
+    pub fn with_sides(
+        vertices: &[[f64; 3]],
+        faces: &[[u32; 3]],
+        sides: HandSides,
+    ) -> Result<Self, SimError> {
         let (points, faces) = mesh::to_parry("hand", vertices, faces)?;
-        // ORIENTED gives the pseudo-normals; FIX_INTERNAL_EDGES then keeps each triangle's
-        // contact normal within its outward cone. Without it, the triangles of a finger
-        // sunk into the object push the hulls every which way, and with friction 9 any
-        // such finger glued the object in place, even hanging under it alone.
-        let flags = TriMeshFlags::ORIENTED | TriMeshFlags::FIX_INTERNAL_EDGES;
+        let flags = match sides {
+            HandSides::Outward => TriMeshFlags::ORIENTED | TriMeshFlags::FIX_INTERNAL_EDGES,
+            HandSides::TwoSided => TriMeshFlags::empty(),
+        };
         let shape = SharedShape::trimesh_with_flags(points, faces, flags).map_err(|e| {
             SimError::InvalidMesh {
                 what: "hand",
                 reason: e.to_string(),
             }
         })?;
-        Ok(Self { shape })
+        let b = shape.compute_local_aabb();
+        Ok(Self {
+            shape,
+            aabb: (b.mins, b.maxs),
+        })
+    }
+
+    /// Whether any triangle of the hand touches the box (scene frame, conservative:
+    /// triangles' boxes).
+    pub(crate) fn may_touch(&self, mins: Vector, maxs: Vector) -> bool {
+        if self.aabb.0.cmpgt(maxs).any() || self.aabb.1.cmplt(mins).any() {
+            return false;
+        }
+        let query = parry3d::bounding_volume::Aabb::new(mins, maxs);
+        let mesh = self
+            .shape
+            .as_trimesh()
+            .expect("the hand is a triangle mesh");
+        let hit = mesh.bvh().intersect_aabb(&query).next().is_some();
+        hit
     }
 
     pub(crate) fn shape(&self) -> &SharedShape {

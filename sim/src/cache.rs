@@ -12,6 +12,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use sha2::{Digest, Sha256};
 
+use crate::decomposition::cap_hull_vertices;
 use crate::{decompose, Decomposition, DecompositionParams, SimError};
 
 /// Bump when the file layout or the decomposition algorithm (parry's version) changes:
@@ -78,19 +79,27 @@ impl DecompositionCache {
         let Some(dir) = &self.dir else {
             return Ok((decompose(vertices, faces, params)?, CacheOutcome::Computed));
         };
-        let path = dir.join(format!("{}.bin", cache_key(vertices, faces, params)));
+        // Stored with every hull vertex and capped on the way out (the cap is applied
+        // after V-HACD either way, so the hulls are the same bits): protocols with
+        // different caps share one decomposition per object.
+        let uncapped = DecompositionParams {
+            max_hull_vertices: u32::MAX,
+            ..params.clone()
+        };
+        let cap = |d: Decomposition| cap_hull_vertices(&d, params.max_hull_vertices);
+        let path = dir.join(format!("{}.bin", cache_key(vertices, faces, &uncapped)));
         match std::fs::read(&path) {
             Ok(bytes) => {
                 if let Some(decomp) = decode(&bytes) {
-                    return Ok((decomp, CacheOutcome::Hit));
+                    return Ok((cap(decomp), CacheOutcome::Hit));
                 }
             }
             Err(e) if e.kind() == ErrorKind::NotFound => {}
             Err(source) => return Err(SimError::Io { path, source }),
         }
-        let decomp = decompose(vertices, faces, params)?;
+        let decomp = decompose(vertices, faces, &uncapped)?;
         write_atomically(dir, &path, &encode(&decomp))?;
-        Ok((decomp, CacheOutcome::Computed))
+        Ok((cap(decomp), CacheOutcome::Computed))
     }
 }
 

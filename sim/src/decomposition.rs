@@ -33,6 +33,22 @@ pub struct DecompositionParams {
     /// Most vertices a hull keeps (the legacy code's V-HACD `maxNumVerticesPerCH`, 64).
     /// Collision cost grows with it: parry's exact hulls otherwise keep hundreds.
     pub max_hull_vertices: u32,
+    /// What each part's hull is built from.
+    #[serde(default)]
+    pub hulls: HullSource,
+}
+
+/// What a part's convex hull is built from.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum HullSource {
+    /// The mesh's triangles clipped to the part: hulls that hug the surface.
+    #[default]
+    Exact,
+    /// The corners of the part's surface voxels, as V-HACD 2 (pybullet's `vhacd`)
+    /// builds them: each hull covers its voxels, so the body is up to one voxel larger
+    /// than the mesh.
+    Voxels,
 }
 
 impl Default for DecompositionParams {
@@ -52,6 +68,7 @@ impl Default for DecompositionParams {
             convex_hull_downsampling: p.convex_hull_downsampling,
             convex_hull_approximation: p.convex_hull_approximation,
             max_hull_vertices: 64,
+            hulls: HullSource::Exact,
         }
     }
 }
@@ -80,8 +97,7 @@ pub struct Decomposition {
     pub hulls: Vec<Vec<[f32; 3]>>,
 }
 
-/// Decomposes a triangle mesh into convex hulls. The hulls are "exact": built from the
-/// mesh's triangles clipped to each part, not from voxel centres, so they hug the surface.
+/// Decomposes a triangle mesh into convex hulls, built as `params.hulls` says.
 /// Deterministic: the same mesh and parameters give the same hulls, bit for bit.
 pub fn decompose(
     vertices: &[[f64; 3]],
@@ -92,8 +108,11 @@ pub fn decompose(
     let vhacd = VHACD::decompose(&params.to_parry(), &points, &indices, true);
     // A part whose points are (nearly) coplanar has no volume to collide with or weigh.
     let size = bounding_box_diagonal(&points);
-    let hulls: Vec<Vec<[f32; 3]>> = vhacd
-        .compute_exact_convex_hulls(&points, &indices)
+    let parts = match params.hulls {
+        HullSource::Exact => vhacd.compute_exact_convex_hulls(&points, &indices),
+        HullSource::Voxels => vhacd.compute_convex_hulls(1),
+    };
+    let hulls: Vec<Vec<[f32; 3]>> = parts
         .into_iter()
         .filter(|(hull, triangles)| volume(hull, triangles) > 1e-9 * size.powi(3))
         .map(|(hull, _)| limit_vertices(&hull, params.max_hull_vertices as usize))
@@ -110,6 +129,21 @@ pub fn decompose(
 /// vertex farthest from the centroid, then each time the one farthest from those
 /// chosen; ties to the lower index), so the extremes survive. The body is the hull of
 /// what is kept, slightly inside the original hull.
+/// The decomposition with each hull cut to at most `max` vertices, as [`decompose`]
+/// cuts them.
+pub(crate) fn cap_hull_vertices(decomp: &Decomposition, max: u32) -> Decomposition {
+    Decomposition {
+        hulls: decomp
+            .hulls
+            .iter()
+            .map(|h| {
+                let points: Vec<Vector> = h.iter().map(|p| Vector::from_array(*p)).collect();
+                limit_vertices(&points, max as usize)
+            })
+            .collect(),
+    }
+}
+
 fn limit_vertices(hull: &[Vector], max: usize) -> Vec<[f32; 3]> {
     if hull.len() <= max.max(4) {
         return hull.iter().map(|p| p.to_array()).collect();

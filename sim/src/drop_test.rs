@@ -4,12 +4,23 @@
 use rapier3d::math::{Matrix, Pose, Rotation, Vector};
 use rapier3d::prelude::{
     CoefficientCombineRule, ColliderBuilder, IntegrationParameters, PhysicsWorld, RigidBodyBuilder,
-    RigidBodyHandle,
+    RigidBodyHandle, SpringCoefficients,
 };
 
 use serde::{Deserialize, Serialize};
 
-use crate::{ObjectBody, SimError, StaticHand};
+use crate::{HandSides, ObjectBody, SimError, StaticHand};
+
+/// The object's rotational inertia.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Inertia {
+    /// The hulls' own inertia at uniform density.
+    Hulls,
+    /// That of the hulls' bounding box about the centre of mass: what bullet's compound
+    /// shape reports, so what pybullet's legacy scene spins with.
+    BoundingBox,
+}
 
 /// How the object's mass and centre of mass are chosen. Either way the inertia is that of
 /// the hulls at uniform density (overlaps counted twice) about the centre of mass, scaled
@@ -51,6 +62,10 @@ pub struct DropParams {
     pub gravity: [f64; 3],
     /// The object's mass model.
     pub mass: Mass,
+    /// The object's rotational inertia.
+    pub inertia: Inertia,
+    /// How the hand's triangles push (the caller builds the [`StaticHand`] with them).
+    pub hand_sides: HandSides,
     /// Friction coefficient of the hand.
     pub friction_hand: f64,
     /// Friction coefficient of the object.
@@ -59,6 +74,14 @@ pub struct DropParams {
     pub restitution_hand: f64,
     /// Restitution of the object.
     pub restitution_object: f64,
+    /// Penetration (m) the solver leaves uncorrected (rapier's allowed linear error; its
+    /// default, 5 mm, suits metre-sized bodies, not millimetre contacts).
+    pub allowed_penetration_m: f64,
+    /// Stiffness of the object-hand contacts as a spring: natural frequency (Hz) and
+    /// damping ratio (rapier's defaults for contacts with a fixed body: 60 Hz, 10).
+    pub contact_hz: f64,
+    /// See `contact_hz`.
+    pub contact_damping: f64,
     /// A hand-object pair reuses its contact points while it drifts less than this (m):
     /// larger is faster, smaller follows a slipping or rolling object more closely.
     pub contact_recycle_m: f64,
@@ -67,7 +90,10 @@ pub struct DropParams {
 impl DropParams {
     /// GraspTTA/ObMan `run_simulation`: 35 steps of 1/240 s, 150 solver iterations, 1 kg
     /// with the centre of mass at the vertex mean, friction 3 / 3, restitution 0 (hand) /
-    /// 0.5 (object).
+    /// 0.5 (object). Calibrated against pybullet on real meshes (docs/protocols.md, Drop
+    /// tests): bullet's two-sided concave hand, its bounding-box inertia of a compound,
+    /// and its contact correction (ERP 0.2 at 240 Hz is a 19 Hz spring with damping
+    /// ratio 1, no slop to speak of).
     pub fn legacy(gravity: [f64; 3]) -> Self {
         Self {
             dt: 1.0 / 240.0,
@@ -76,10 +102,15 @@ impl DropParams {
             solver_iterations: 150,
             gravity,
             mass: Mass::Fixed { kg: 1.0 },
+            inertia: Inertia::BoundingBox,
+            hand_sides: HandSides::TwoSided,
             friction_hand: 3.0,
             friction_object: 3.0,
             restitution_hand: 0.0,
             restitution_object: 0.5,
+            allowed_penetration_m: 5e-4,
+            contact_hz: 19.1,
+            contact_damping: 1.0,
             // 35 steps decide held vs dropped at 2 cm; on the parity fixture 0.5 mm
             // cost 35% more time and agreed with pybullet no better.
             contact_recycle_m: 2e-3,
@@ -96,6 +127,12 @@ impl DropParams {
             steps: 240,
             solver_iterations: 50,
             mass: Mass::Density { kg_per_m3: 500.0 },
+            inertia: Inertia::Hulls,
+            hand_sides: HandSides::Outward,
+            // rapier's defaults.
+            allowed_penetration_m: 5e-3,
+            contact_hz: 60.0,
+            contact_damping: 10.0,
             // A second of contact: stale contacts let a resting ball roll millimetres.
             contact_recycle_m: 5e-4,
             ..Self::legacy(gravity)
@@ -123,7 +160,18 @@ impl DropParams {
         if !(finite(mass) && mass > 0.0) {
             return bad(format!("mass model {:?} is not positive", self.mass));
         }
+        if !(finite(self.contact_hz)
+            && self.contact_hz > 0.0
+            && finite(self.contact_damping)
+            && self.contact_damping > 0.0)
+        {
+            return bad(format!(
+                "contact stiffness {} Hz, damping {} must be positive",
+                self.contact_hz, self.contact_damping
+            ));
+        }
         let coefficients = [
+            self.allowed_penetration_m,
             self.friction_hand,
             self.friction_object,
             self.restitution_hand,
@@ -165,6 +213,9 @@ pub fn drop_test(
 ) -> Result<DropResult, SimError> {
     params.validate()?;
     let pose = body_pose(object, object_rotation, object_translation)?;
+    if let Some(fall) = untouched_fall(hand, object, pose, params) {
+        return Ok(fall);
+    }
     let (mut world, body) = scene(hand, object, pose, params);
     let local_com = world.bodies[body].local_center_of_mass();
     run(&mut world, params.steps)?;
@@ -188,6 +239,72 @@ pub fn drop_test(
         });
     }
     Ok(result)
+}
+
+/// How far a free body falls in the test's steps: the integrator (semi-implicit Euler,
+/// `substeps` per step) moves it g h^2 N (N + 1) / 2 with h = dt / substeps and N =
+/// steps x substeps (35 steps of 1/240 s: 10.72 cm).
+pub fn free_fall_m(params: &DropParams) -> f64 {
+    let g = params.gravity.iter().map(|c| c * c).sum::<f64>().sqrt();
+    let n = f64::from(params.steps) * f64::from(params.substeps);
+    let h = params.dt / f64::from(params.substeps);
+    g * h * h * n * (n + 1.0) / 2.0
+}
+
+/// Contacts are predicted this far ahead (rapier's prediction distance, 2 mm, with room).
+const TOUCH_MARGIN_M: f32 = 5e-3;
+
+/// The outcome without stepping a world, when no hand triangle comes near the box the
+/// object sweeps while it falls freely for the whole test: it then falls exactly
+/// [`free_fall_m`] along gravity and does not turn. Most grasps that miss the object
+/// end here, in microseconds instead of a simulation.
+fn untouched_fall(
+    hand: &StaticHand,
+    object: &ObjectBody,
+    pose: Pose,
+    params: &DropParams,
+) -> Option<DropResult> {
+    let (lo, hi) = object.local_aabb();
+    let corners = (0..8).map(|k| {
+        let pick = |bit: u32, a: f32, b: f32| if k & (1 << bit) == 0 { a } else { b };
+        pose * Vector::new(
+            pick(0, lo.x, hi.x),
+            pick(1, lo.y, hi.y),
+            pick(2, lo.z, hi.z),
+        )
+    });
+    let (mut mins, mut maxs) = (
+        Vector::splat(f32::INFINITY),
+        Vector::splat(f32::NEG_INFINITY),
+    );
+    for c in corners {
+        mins = mins.min(c);
+        maxs = maxs.max(c);
+    }
+    let fall = free_fall_m(params);
+    let g = params.gravity;
+    let gn = g.iter().map(|c| c * c).sum::<f64>().sqrt();
+    let dir = if gn > 0.0 {
+        g.map(|c| c / gn)
+    } else {
+        [0.0; 3]
+    };
+    let shift = Vector::new(
+        (dir[0] * fall) as f32,
+        (dir[1] * fall) as f32,
+        (dir[2] * fall) as f32,
+    );
+    let margin = Vector::splat(TOUCH_MARGIN_M);
+    let swept_min = mins.min(mins + shift) - margin;
+    let swept_max = maxs.max(maxs + shift) + margin;
+    if hand.may_touch(swept_min, swept_max) {
+        return None;
+    }
+    Some(DropResult {
+        translation_m: fall,
+        rotation_rad: 0.0,
+        final_offset: dir.map(|c| c * fall),
+    })
 }
 
 /// Steps the world, failing at the first step where rapier had to quarantine a body
@@ -260,6 +377,11 @@ fn scene(
         normalized_prediction_distance: 2e-3,
         // Rapier's default reuses contacts for 5 cm of drift.
         normalized_contact_recycle_distance: params.contact_recycle_m as f32,
+        normalized_allowed_linear_error: params.allowed_penetration_m as f32,
+        static_contact_softness: SpringCoefficients::new(
+            params.contact_hz as f32,
+            params.contact_damping as f32,
+        ),
         max_ccd_substeps: 0,
         ..IntegrationParameters::default()
     };
@@ -275,7 +397,7 @@ fn scene(
     let body = world.insert_body(
         RigidBodyBuilder::dynamic()
             .pose(pose)
-            .additional_mass_properties(object.mass_properties(&params.mass))
+            .additional_mass_properties(object.mass_properties(&params.mass, params.inertia))
             .can_sleep(false)
             .linear_damping(0.0)
             .angular_damping(0.0),

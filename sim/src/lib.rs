@@ -18,8 +18,8 @@ mod drop_test;
 mod error;
 mod mesh;
 
-pub use bodies::{ObjectBody, StaticHand};
+pub use bodies::{HandSides, ObjectBody, StaticHand};
 pub use cache::{CacheOutcome, DecompositionCache};
-pub use decomposition::{decompose, Decomposition, DecompositionParams};
-pub use drop_test::{drop_test, DropParams, DropResult, Mass};
+pub use decomposition::{decompose, Decomposition, DecompositionParams, HullSource};
+pub use drop_test::{drop_test, free_fall_m, DropParams, DropResult, Inertia, Mass};
 pub use error::SimError;

@@ -132,3 +132,29 @@ fn from_env_prefers_graspbench_cache_then_home() {
         std::path::Path::new("/home/someone/.cache/graspbench/decomp")
     );
 }
+
+#[test]
+fn vertex_caps_share_one_entry_and_cap_as_decompose_does() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = DecompositionCache::at(tmp.path());
+    let (v, f) = icosphere([0.0; 3], 0.05, 3);
+    let capped = DecompositionParams {
+        max_hull_vertices: 12,
+        ..Default::default()
+    };
+    let uncapped = DecompositionParams {
+        max_hull_vertices: u32::MAX,
+        ..capped.clone()
+    };
+    let (a, first) = cache.get_or_compute(&v, &f, &capped).unwrap();
+    let (b, second) = cache.get_or_compute(&v, &f, &uncapped).unwrap();
+    assert_eq!((first, second), (CacheOutcome::Computed, CacheOutcome::Hit));
+    assert_eq!(cache_files(tmp.path()).len(), 1);
+    assert_eq!(bits(&a), bits(&sim::decompose(&v, &f, &capped).unwrap()));
+    assert_eq!(bits(&b), bits(&sim::decompose(&v, &f, &uncapped).unwrap()));
+    assert!(a.hulls.iter().all(|h| h.len() <= 12));
+    assert!(
+        b.hulls.iter().any(|h| h.len() > 12),
+        "the sphere's hulls have more vertices"
+    );
+}

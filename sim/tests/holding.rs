@@ -76,10 +76,19 @@ fn a_ball_on_a_floor_stays_put() {
     let ball = ObjectBody::new(&decomp, vertex_mean(&ball.0), None).unwrap();
     let (v, f) = cuboid([0.0, 0.0, bottom - 0.01], [0.1, 0.1, 0.01]);
     let floor = StaticHand::new(&v, &f).unwrap();
-    for params in [DropParams::legacy(DOWN), DropParams::strict(DOWN)] {
-        let r = drop_test(&floor, &ball, IDENTITY, [0.0; 3], &params).unwrap();
-        // The soft contact settles by a fraction of a millimetre.
-        assert!(r.translation_m < 5e-4, "{r:?}");
-        assert!(r.rotation_rad < 1e-3, "{r:?}");
-    }
+    // strict: rapier's stiff contact settles by a fraction of a millimetre.
+    let r = drop_test(&floor, &ball, IDENTITY, [0.0; 3], &DropParams::strict(DOWN)).unwrap();
+    assert!(r.translation_m < 5e-4, "{r:?}");
+    assert!(r.rotation_rad < 1e-3, "{r:?}");
+    // legacy: the contact is a critically damped spring of `contact_hz` (bullet's ERP
+    // 0.2): the ball sags by its static deflection g / omega^2 (0.68 mm) and stays.
+    let legacy = DropParams::legacy(DOWN);
+    let r = drop_test(&floor, &ball, IDENTITY, [0.0; 3], &legacy).unwrap();
+    let omega = 2.0 * std::f64::consts::PI * legacy.contact_hz;
+    let sag = 9.8 / (omega * omega);
+    assert!(
+        (r.translation_m - sag).abs() < 1.5e-4,
+        "{r:?} vs a sag of {sag} m"
+    );
+    assert!(r.rotation_rad < 1e-3, "{r:?}");
 }

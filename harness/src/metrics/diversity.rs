@@ -13,7 +13,7 @@
 //! position drop out, so two grasps differ only by articulation (and shape).
 
 use crate::mesh::Vec3;
-use crate::summary::SplitMix64;
+use crate::rng::SplitMix64;
 
 /// Clusters, as HALO.
 pub const K: usize = 20;

@@ -1,0 +1,230 @@
+//! Calibrates the legacy drop test against pybullet: runs each variant of the scene on
+//! the peer's cases (hand mesh and posed object per case, as `scripts/peer_cases.py`
+//! writes them) and prints how often held / dropped (2 cm) agrees with the peer's.
+//!
+//!     cargo run --release -p harness --example legacy_drop_calibration -- \
+//!         CASES.json PEER.jsonl [PEER.jsonl ...]
+//!
+//! Each variant changes one thing from the one before it, so the table says what each
+//! change buys. The object is decomposed as it lies in the grasp frame, as the legacy
+//! code runs pybullet's V-HACD on the posed vertices (graspbench's `eval` decomposes it
+//! once in its own frame; `scripts/calibration_compare.py` measures that).
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::time::Instant;
+
+use harness::io::mesh_io::load_mesh;
+use sim::{DecompositionParams, DropParams, HandSides, HullSource, Inertia};
+
+struct Variant {
+    name: &'static str,
+    decomposition: DecompositionParams,
+    params: DropParams,
+}
+
+fn variants() -> Vec<Variant> {
+    let g = [0.0, 9.8, 0.0];
+    // Before calibration: exact hulls at resolution 64, the hulls' inertia, outward hand
+    // triangles, rapier's contact defaults.
+    let before = DropParams {
+        inertia: Inertia::Hulls,
+        hand_sides: HandSides::Outward,
+        allowed_penetration_m: 5e-3,
+        contact_hz: 60.0,
+        contact_damping: 10.0,
+        ..DropParams::legacy(g)
+    };
+    let exact64 = DecompositionParams {
+        hulls: HullSource::Exact,
+        ..DecompositionParams::default()
+    };
+    // pybullet's `vhacd` as GraspTTA/ObMan's `run_simulation` calls it: resolution
+    // 1000, which V-HACD 2 turns into round(1000^(1/3)) = 10 voxels along the box's
+    // longest side; concavity 0.001, alpha 0.05, beta 0, down-sampling 4 / 4, hulls from
+    // the voxels' corners.
+    let voxel10 = DecompositionParams {
+        resolution: 10,
+        concavity: 0.001,
+        alpha: 0.05,
+        beta: 0.0,
+        plane_downsampling: 4,
+        convex_hull_downsampling: 4,
+        hulls: HullSource::Voxels,
+        ..DecompositionParams::default()
+    };
+    let mut v = vec![];
+    let mut push = |name: &'static str, d: &DecompositionParams, p: &DropParams| {
+        v.push(Variant {
+            name,
+            decomposition: d.clone(),
+            params: p.clone(),
+        })
+    };
+    push(
+        "before: exact hulls at resolution 64, hull inertia, outward hand",
+        &exact64,
+        &before,
+    );
+    push(
+        "voxel hulls at resolution 10 (V-HACD 2 at pybullet's 1000)",
+        &voxel10,
+        &before,
+    );
+    let two = DropParams {
+        hand_sides: HandSides::TwoSided,
+        ..before.clone()
+    };
+    push(
+        "two-sided hand triangles (bullet's concave mesh)",
+        &exact64,
+        &two,
+    );
+    let boxed = DropParams {
+        inertia: Inertia::BoundingBox,
+        ..two.clone()
+    };
+    push(
+        "+ bounding-box inertia (bullet's compound)",
+        &exact64,
+        &boxed,
+    );
+    let slop = DropParams {
+        allowed_penetration_m: 5e-4,
+        ..boxed.clone()
+    };
+    push(
+        "+ 0.5 mm allowed penetration (rapier's default 5 mm)",
+        &exact64,
+        &slop,
+    );
+    let erp = DropParams {
+        contact_hz: 19.1,
+        contact_damping: 1.0,
+        ..slop.clone()
+    };
+    push(
+        "+ contact spring 19 Hz, damping 1 (bullet's ERP 0.2 at 240 Hz)",
+        &exact64,
+        &erp,
+    );
+    let erp0 = DropParams {
+        allowed_penetration_m: 0.0,
+        ..erp.clone()
+    };
+    push("  (0 mm allowed penetration)", &exact64, &erp0);
+    push(
+        "  (50 solver iterations)",
+        &exact64,
+        &DropParams {
+            solver_iterations: 50,
+            ..erp.clone()
+        },
+    );
+    push(
+        "  (contacts recycled within 0.5 mm)",
+        &exact64,
+        &DropParams {
+            contact_recycle_m: 5e-4,
+            ..erp.clone()
+        },
+    );
+    push(
+        "  (hull inertia)",
+        &exact64,
+        &DropParams {
+            inertia: Inertia::Hulls,
+            ..erp.clone()
+        },
+    );
+    v
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    assert!(
+        args.len() >= 2,
+        "usage: CASES.json PEER.jsonl [PEER.jsonl ...]"
+    );
+    let cases_path = Path::new(&args[0]);
+    let base = cases_path.parent().unwrap();
+    let cases: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(cases_path).unwrap()).unwrap();
+    let mut peer: HashMap<String, f64> = HashMap::new();
+    for p in &args[1..] {
+        for line in std::fs::read_to_string(p).unwrap().lines() {
+            let r: serde_json::Value = serde_json::from_str(line).unwrap();
+            if let Some(d) = r["displacement_cm"].as_f64() {
+                peer.insert(r["id"].as_str().unwrap().to_string(), d);
+            }
+        }
+    }
+    let mut loaded = vec![];
+    for c in &cases {
+        let id = c["id"].as_str().unwrap().to_string();
+        let Some(&pd) = peer.get(&id) else { continue };
+        let path = |k: &str| base.join(c[k].as_str().unwrap());
+        let hand = load_mesh(&path("hand_mesh"), 1.0).unwrap();
+        let object = load_mesh(&path("object_mesh"), 1.0).unwrap();
+        loaded.push((id, pd, hand, object));
+    }
+    let peer_held = loaded.iter().filter(|c| c.1 < 2.0).count();
+    println!(
+        "{} cases with a peer displacement; the peer holds {peer_held}",
+        loaded.len()
+    );
+    println!("| variant | agree | held | decompose ms/grasp | drop ms/grasp |");
+    println!("|---|---:|---:|---:|---:|");
+    let variants = variants();
+    // Variants share decompositions: each distinct one is computed once per case.
+    let keys: Vec<String> = variants
+        .iter()
+        .map(|v| serde_json::to_string(&v.decomposition).unwrap())
+        .collect();
+    let mut stats = vec![(0usize, 0usize, 0.0f64, 0.0f64, Vec::<String>::new()); variants.len()];
+    for (id, pd, hand, object) in &loaded {
+        let mut decomps: HashMap<&str, (Result<sim::Decomposition, sim::SimError>, f64)> =
+            HashMap::new();
+        for (v, (key, st)) in variants.iter().zip(keys.iter().zip(stats.iter_mut())) {
+            let (decomp, t_dec) = decomps.entry(key.as_str()).or_insert_with(|| {
+                let t0 = Instant::now();
+                let d = sim::decompose(&object.vertices, &object.faces, &v.decomposition);
+                (d, t0.elapsed().as_secs_f64())
+            });
+            let t1 = Instant::now();
+            // A failed decomposition or simulation scores 10 cm, as the legacy code does.
+            let d = decomp.as_ref().ok().and_then(|decomp| {
+                let body = sim::ObjectBody::new(decomp, object.vertex_mean(), None).ok()?;
+                let sides = v.params.hand_sides;
+                let h = sim::StaticHand::with_sides(&hand.vertices, &hand.faces, sides).ok()?;
+                let i = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+                sim::drop_test(&h, &body, i, [0.0; 3], &v.params).ok()
+            });
+            st.2 += *t_dec;
+            st.3 += t1.elapsed().as_secs_f64();
+            let ours = d.map(|r| r.translation_m * 100.0).unwrap_or(10.0);
+            st.1 += usize::from(ours < 2.0);
+            if (ours < 2.0) == (*pd < 2.0) {
+                st.0 += 1;
+            } else {
+                st.4.push(format!("{id} ({ours:.2} vs peer {pd:.2} cm)"));
+            }
+        }
+    }
+    let n = loaded.len() as f64;
+    for (v, (agree, held, t_dec, t_sim, differ)) in variants.iter().zip(stats) {
+        println!(
+            "| {} | {agree}/{} ({:.1}%) | {held} | {:.1} | {:.1} |",
+            v.name,
+            loaded.len(),
+            100.0 * agree as f64 / n,
+            1e3 * t_dec / n,
+            1e3 * t_sim / n
+        );
+        if std::env::var_os("CALIBRATION_LIST").is_some() {
+            for d in differ {
+                println!("    differs: {d}");
+            }
+        }
+    }
+}
