@@ -427,6 +427,17 @@ fn pick(hand: &HandMesh, faces: HandFaces) -> Mesh {
     }
 }
 
+/// The drop test a simulation rule runs, under `gravity` (the legacy parameters for
+/// `SimRule::None`, which never simulates).
+fn drop_params(rule: SimRule, gravity: [f64; 3]) -> sim::DropParams {
+    match rule {
+        SimRule::Strict => sim::DropParams::strict(gravity),
+        SimRule::Legacy | SimRule::LegacyFromOrigin | SimRule::None => {
+            sim::DropParams::legacy(gravity)
+        }
+    }
+}
+
 /// The protocol's drop test. A legacy simulation that fails scores 10 cm and is
 /// flagged, as the published code does; a failing strict one has no displacement.
 fn simulate(
@@ -454,10 +465,7 @@ fn simulate(
         success: None,
         directions,
     };
-    let sides = match p.sim {
-        SimRule::Strict => sim::DropParams::strict([0.0; 3]).hand_sides,
-        _ => sim::DropParams::legacy([0.0; 3]).hand_sides,
-    };
+    let sides = drop_params(p.sim, [0.0; 3]).hand_sides;
     let static_hand = match sim::StaticHand::with_sides(&hm.vertices, &hm.faces, sides) {
         Ok(h) => h,
         Err(e) => return Ok(fail(mode_name(p.sim), e.to_string(), vec![])),
@@ -486,35 +494,33 @@ fn simulate(
         SimRule::Legacy | SimRule::LegacyFromOrigin => {
             let axis = ev.options.gravity_axis;
             let mode = mode_name(p.sim);
-            Ok(
-                match run(axis, sim::DropParams::legacy(axis.vector(GRAVITY))) {
-                    Ok((d, offset)) => {
-                        let displacement = if p.sim == SimRule::LegacyFromOrigin {
-                            // OakInk: norm of the final centre (vertex mean), not of its
-                            // change.
-                            let c = pose.apply(object.vertex_mean);
-                            norm([c[0] + offset[0], c[1] + offset[1], c[2] + offset[2]]) * 100.0
-                        } else {
-                            d.translation_cm
-                        };
-                        SimOutcome {
-                            mode: mode.into(),
-                            engine: ENGINE.into(),
-                            failed: false,
-                            error: None,
-                            displacement_cm: Some(displacement),
-                            success: Some(d.translation_cm < STRICT_HOLD_CM),
-                            directions: vec![d],
-                        }
+            Ok(match run(axis, drop_params(p.sim, axis.vector(GRAVITY))) {
+                Ok((d, offset)) => {
+                    let displacement = if p.sim == SimRule::LegacyFromOrigin {
+                        // OakInk: norm of the final centre (vertex mean), not of its
+                        // change.
+                        let c = pose.apply(object.vertex_mean);
+                        norm([c[0] + offset[0], c[1] + offset[1], c[2] + offset[2]]) * 100.0
+                    } else {
+                        d.translation_cm
+                    };
+                    SimOutcome {
+                        mode: mode.into(),
+                        engine: ENGINE.into(),
+                        failed: false,
+                        error: None,
+                        displacement_cm: Some(displacement),
+                        success: Some(d.translation_cm < STRICT_HOLD_CM),
+                        directions: vec![d],
                     }
-                    Err(e) => fail(mode, e.to_string(), vec![]),
-                },
-            )
+                }
+                Err(e) => fail(mode, e.to_string(), vec![]),
+            })
         }
         SimRule::Strict => {
             let mut dirs = vec![];
             for axis in Axis::ALL {
-                match run(axis, sim::DropParams::strict(axis.vector(GRAVITY))) {
+                match run(axis, drop_params(p.sim, axis.vector(GRAVITY))) {
                     Ok((d, _)) => dirs.push(d),
                     Err(e) => {
                         return Ok(fail(

@@ -218,6 +218,7 @@ impl StaticHand {
             .shape
             .as_trimesh()
             .expect("the hand is a triangle mesh");
+        // Bound to a local: the iterator borrows `query` until it is dropped.
         let hit = mesh.bvh().intersect_aabb(&query).next().is_some();
         hit
     }

@@ -387,28 +387,30 @@ pub const RETRY_DIRECTION: Vec3 = [-0.2896582, 0.4184841, 0.8607957];
 /// they agree on odd). Hits are counted by the parity test's triangle test in f64
 /// (trimesh intersects the ray with each face's plane and checks barycentrics; the two
 /// differ only for rays through an edge or a vertex).
-pub struct TrimeshContains {
+pub struct TrimeshContains<'a> {
+    mesh: &'a Mesh,
     rays: ParityMesh,
-    retry: ParityMesh,
+    /// Built on the first point whose two rays disagree (few are).
+    retry: std::sync::OnceLock<ParityMesh>,
     lo: Vec3,
     hi: Vec3,
 }
 
-impl TrimeshContains {
-    pub fn new(mesh: &Mesh) -> TrimeshContains {
+impl<'a> TrimeshContains<'a> {
+    pub fn new(mesh: &'a Mesh) -> TrimeshContains<'a> {
+        // trimesh's bounds are those of the vertices the faces use.
         let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for f in &mesh.faces {
-            for &i in f {
-                let v = mesh.vertices[i as usize];
-                for k in 0..3 {
-                    lo[k] = lo[k].min(v[k]);
-                    hi[k] = hi[k].max(v[k]);
-                }
+        for &i in mesh.faces.iter().flatten() {
+            let v = mesh.vertices[i as usize];
+            for k in 0..3 {
+                lo[k] = lo[k].min(v[k]);
+                hi[k] = hi[k].max(v[k]);
             }
         }
         TrimeshContains {
+            mesh,
             rays: ParityMesh::new(mesh, Precision::Float64),
-            retry: ParityMesh::along(mesh, Precision::Float64, RETRY_DIRECTION),
+            retry: std::sync::OnceLock::new(),
             lo,
             hi,
         }
@@ -425,7 +427,10 @@ impl TrimeshContains {
         if ahead == 0 || behind == 0 {
             return false;
         }
-        let (ahead, behind) = self.retry.hits_both_ways(p);
+        let retry = self
+            .retry
+            .get_or_init(|| ParityMesh::along(self.mesh, Precision::Float64, RETRY_DIRECTION));
+        let (ahead, behind) = retry.hits_both_ways(p);
         ahead % 2 == 1 && behind % 2 == 1
     }
 }
