@@ -25,6 +25,11 @@ pub const GRAVITY: f64 = 9.8;
 pub const LEGACY_SIM_FAILURE_CM: f64 = 10.0;
 /// `strict`: a grasp holds when the object moves less than this in every direction (cm).
 pub const STRICT_HOLD_CM: f64 = 2.0;
+/// `strict`: ... and turns less than this (degrees).
+pub const STRICT_HOLD_DEG: f64 = 15.0;
+/// `strict`: a grasp deeper than this in the object is not simulated and counts as
+/// dropped (m), so that penetration cannot buy a hold.
+pub const STRICT_GATE_M: f64 = 0.01;
 
 /// A gravity direction along one axis of the grasp frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -104,6 +109,10 @@ pub struct EvalOptions {
     pub hand_model: Option<String>,
     /// The folder with the user's MANO files (MANO_RIGHT/MANO_LEFT .pkl (or .npz)).
     pub mano_dir: Option<std::path::PathBuf>,
+    /// `strict` with the articulated hand that squeezes (parametric hands; work in
+    /// progress, off by default and not reachable from the CLI: on the demo's grasps the
+    /// squeeze does not yet hold what it should, see docs/protocols.md).
+    pub actuated_strict: bool,
     /// VHACD settings; the protocol sets `max_hull_vertices` (see [`EvalOptions::decomposition_for`]).
     pub decomposition: sim::DecompositionParams,
 }
@@ -131,6 +140,7 @@ impl Default for EvalOptions {
             simulate: true,
             hand_model: None,
             mano_dir: None,
+            actuated_strict: false,
             decomposition: sim::DecompositionParams::default(),
         }
     }
@@ -337,7 +347,7 @@ fn score(
     };
 
     let sim = if ev.options.simulate && p.sim != SimRule::None {
-        Some(simulate(ev, object, pose, hand)?)
+        Some(simulate(ev, object, pose, hand, d.max_m)?)
     } else {
         None
     };
@@ -439,109 +449,244 @@ fn drop_params(rule: SimRule, gravity: [f64; 3]) -> sim::DropParams {
 }
 
 /// The protocol's drop test. A legacy simulation that fails scores 10 cm and is
-/// flagged, as the published code does; a failing strict one has no displacement.
+/// flagged, as the published code does; a failing strict one has no displacement and
+/// counts as dropped.
 fn simulate(
     ev: &Evaluator,
     object: &PreparedObject,
     pose: &Pose,
     hand: &HandMesh,
+    max_depth_m: f64,
 ) -> Result<SimOutcome, String> {
     let p = ev.protocol;
     // Decomposed once per object in its own frame (GraspTTA runs V-HACD on the posed
     // mesh; exact hulls at resolution 64 barely depend on the pose, and a cached
     // decomposition is what makes a warm run fast).
     let body = object.body(&ev.cache, &ev.options.decomposition_for(p))?;
-    let hm = pick(hand, p.sim_hand);
-    let fail = |mode: &str, e: String, directions| SimOutcome {
-        mode: mode.into(),
-        engine: ENGINE.into(),
-        failed: true,
-        error: Some(e),
-        displacement_cm: if mode.starts_with("legacy") {
-            Some(LEGACY_SIM_FAILURE_CM)
-        } else {
-            None
-        },
-        success: None,
-        directions,
-    };
-    let sides = drop_params(p.sim, [0.0; 3]).hand_sides;
-    let static_hand = match sim::StaticHand::with_sides(&hm.vertices, &hm.faces, sides) {
-        Ok(h) => h,
-        Err(e) => return Ok(fail(mode_name(p.sim), e.to_string(), vec![])),
-    };
-    let run = |axis: Axis, params: sim::DropParams| {
-        sim::drop_test(
-            &static_hand,
-            &body,
-            pose.rotation,
-            pose.translation,
-            &params,
-        )
-        .map(|r| {
-            (
-                DirectionResult {
-                    gravity: axis.name(),
-                    translation_cm: r.translation_m * 100.0,
-                    rotation_deg: r.rotation_rad.to_degrees(),
-                },
-                r.final_offset,
-            )
-        })
-    };
     match p.sim {
         SimRule::None => Err(format!("protocol `{}` has no drop test", p.name)),
         SimRule::Legacy | SimRule::LegacyFromOrigin => {
-            let axis = ev.options.gravity_axis;
-            let mode = mode_name(p.sim);
-            Ok(match run(axis, drop_params(p.sim, axis.vector(GRAVITY))) {
-                Ok((d, offset)) => {
-                    let displacement = if p.sim == SimRule::LegacyFromOrigin {
-                        // OakInk: norm of the final centre (vertex mean), not of its
-                        // change.
-                        let c = pose.apply(object.vertex_mean);
-                        norm([c[0] + offset[0], c[1] + offset[1], c[2] + offset[2]]) * 100.0
-                    } else {
-                        d.translation_cm
-                    };
-                    SimOutcome {
-                        mode: mode.into(),
-                        engine: ENGINE.into(),
-                        failed: false,
-                        error: None,
-                        displacement_cm: Some(displacement),
-                        success: Some(d.translation_cm < STRICT_HOLD_CM),
-                        directions: vec![d],
-                    }
-                }
-                Err(e) => fail(mode, e.to_string(), vec![]),
-            })
+            Ok(legacy_drop(ev, object, &body, pose, hand))
         }
         SimRule::Strict => {
-            let mut dirs = vec![];
-            for axis in Axis::ALL {
-                match run(axis, drop_params(p.sim, axis.vector(GRAVITY))) {
-                    Ok((d, _)) => dirs.push(d),
-                    Err(e) => {
-                        return Ok(fail(
-                            "strict",
-                            format!("gravity {}: {e}", axis.name()),
-                            dirs,
-                        ))
-                    }
-                }
+            let gap = |points: &[Vec3], cap: f64| gap_to(object, pose, points, cap);
+            let articulated = ev
+                .options
+                .actuated_strict
+                .then(|| {
+                    let params = crate::articulation::ArticulationParams::strict();
+                    crate::articulation::articulate(hand, &gap, &params)
+                })
+                .flatten();
+            match articulated {
+                Some(art) => Ok(actuated(&body, pose, &art, max_depth_m)),
+                None => Ok(static_strict(ev, &body, pose, hand)),
             }
-            let worst = dirs.iter().map(|d| d.translation_cm).fold(0.0, f64::max);
-            Ok(SimOutcome {
-                mode: "strict".into(),
+        }
+    }
+}
+
+/// A simulation that could not run or blew up: flagged, with the legacy code's 10 cm
+/// where a legacy protocol scores one; never held.
+fn sim_failure(rule: SimRule, e: String, directions: Vec<DirectionResult>) -> SimOutcome {
+    let legacy = rule != SimRule::Strict;
+    SimOutcome {
+        mode: mode_name(rule).into(),
+        engine: ENGINE.into(),
+        failed: true,
+        error: Some(e),
+        displacement_cm: legacy.then_some(LEGACY_SIM_FAILURE_CM),
+        success: (!legacy).then_some(false),
+        sim_mode: None,
+        sim_status: None,
+        directions,
+    }
+}
+
+fn direction(axis: Axis, r: &sim::DropResult) -> DirectionResult {
+    DirectionResult {
+        gravity: axis.name(),
+        translation_cm: r.translation_m * 100.0,
+        rotation_deg: r.rotation_rad.to_degrees(),
+    }
+}
+
+/// The legacy drop: the static hand, gravity along the option's axis, 35 steps.
+fn legacy_drop(
+    ev: &Evaluator,
+    object: &PreparedObject,
+    body: &sim::ObjectBody,
+    pose: &Pose,
+    hand: &HandMesh,
+) -> SimOutcome {
+    let p = ev.protocol;
+    let axis = ev.options.gravity_axis;
+    let params = drop_params(p.sim, axis.vector(GRAVITY));
+    let hm = pick(hand, p.sim_hand);
+    let result = sim::StaticHand::with_sides(&hm.vertices, &hm.faces, params.hand_sides)
+        .and_then(|h| sim::drop_test(&h, body, pose.rotation, pose.translation, &params));
+    match result {
+        Ok(r) => {
+            let d = direction(axis, &r);
+            let displacement = if p.sim == SimRule::LegacyFromOrigin {
+                // OakInk: norm of the final centre (vertex mean), not of its change.
+                let c = pose.apply(object.vertex_mean);
+                let o = r.final_offset;
+                norm([c[0] + o[0], c[1] + o[1], c[2] + o[2]]) * 100.0
+            } else {
+                d.translation_cm
+            };
+            SimOutcome {
+                mode: mode_name(p.sim).into(),
                 engine: ENGINE.into(),
                 failed: false,
                 error: None,
-                displacement_cm: Some(worst),
-                success: Some(worst < STRICT_HOLD_CM),
-                directions: dirs,
-            })
+                displacement_cm: Some(displacement),
+                success: Some(d.translation_cm < STRICT_HOLD_CM),
+                sim_mode: None,
+                sim_status: None,
+                directions: vec![d],
+            }
         }
+        Err(e) => sim_failure(p.sim, e.to_string(), vec![]),
+    }
+}
+
+/// How far grasp-frame points are from the object, up to `margin`: the nearest one's
+/// surface distance, 0 when their centroid is inside.
+pub fn gap_to(object: &PreparedObject, pose: &Pose, points: &[Vec3], margin: f64) -> f64 {
+    if points.is_empty() {
+        return margin;
+    }
+    let local: Vec<Vec3> = points.iter().map(|v| pose.apply_inverse(*v)).collect();
+    let nearest = local
+        .iter()
+        .filter_map(|v| object.surface.distance_within(*v, margin))
+        .fold(margin, f64::min);
+    let n = local.len() as f64;
+    let c = local.iter().fold([0.0; 3], |c, v| {
+        [c[0] + v[0] / n, c[1] + v[1] / n, c[2] + v[2] / n]
+    });
+    if object.winding().contains(c) {
+        0.0
+    } else {
+        nearest
+    }
+}
+
+/// `strict` with a parametric hand: the penetration gate, then the articulated hand's
+/// squeeze and six holds against m g.
+fn actuated(
+    body: &sim::ObjectBody,
+    pose: &Pose,
+    art: &crate::articulation::Articulation,
+    max_depth_m: f64,
+) -> SimOutcome {
+    let mut notes = Vec::new();
+    if !art.clamped.is_empty() {
+        notes.push(format!(
+            "outside the human range, not driven farther: {}",
+            art.clamped.join(", ")
+        ));
+    }
+    let outcome = |success, displacement_cm, directions, notes: Vec<String>| SimOutcome {
+        mode: mode_name(SimRule::Strict).into(),
+        engine: ENGINE.into(),
+        failed: false,
+        error: None,
+        displacement_cm,
+        success: Some(success),
+        sim_mode: Some("actuated".into()),
+        sim_status: (!notes.is_empty()).then(|| notes.join("; ")),
+        directions,
+    };
+    if max_depth_m > STRICT_GATE_M {
+        notes.insert(
+            0,
+            format!(
+                "gated: max depth {:.2} cm exceeds {:.0} cm, not simulated, counted as dropped",
+                max_depth_m * 100.0,
+                STRICT_GATE_M * 100.0
+            ),
+        );
+        return outcome(false, None, vec![], notes);
+    }
+    let with_mode = |mut o: SimOutcome| {
+        o.sim_mode = Some("actuated".into());
+        o
+    };
+    let hand = match sim::ArticulatedHand::new(&art.links) {
+        Ok(h) => h,
+        Err(e) => return with_mode(sim_failure(SimRule::Strict, e.to_string(), vec![])),
+    };
+    let capsules = hand.fallback_links();
+    if !capsules.is_empty() {
+        notes.push(format!(
+            "capsules for hulls with no volume: {}",
+            capsules.join(", ")
+        ));
+    }
+    let forces = Axis::ALL.map(|a| a.vector(1.0));
+    let params = sim::SqueezeParams::strict();
+    match sim::squeeze_test(
+        &hand,
+        body,
+        pose.rotation,
+        pose.translation,
+        &params,
+        &forces,
+    ) {
+        Ok(r) => {
+            let dirs: Vec<DirectionResult> = Axis::ALL
+                .iter()
+                .zip(&r.directions)
+                .map(|(a, d)| direction(*a, d))
+                .collect();
+            let held = dirs
+                .iter()
+                .all(|d| d.translation_cm < STRICT_HOLD_CM && d.rotation_deg < STRICT_HOLD_DEG);
+            let worst = dirs.iter().map(|d| d.translation_cm).fold(0.0, f64::max);
+            outcome(held, Some(worst), dirs, notes)
+        }
+        Err(e) => with_mode(sim_failure(SimRule::Strict, e.to_string(), vec![])),
+    }
+}
+
+/// `strict` with a mesh hand, which cannot squeeze: the static hand, the object dropped
+/// for 1 s in each of six directions.
+fn static_strict(
+    ev: &Evaluator,
+    body: &sim::ObjectBody,
+    pose: &Pose,
+    hand: &HandMesh,
+) -> SimOutcome {
+    let p = ev.protocol;
+    let hm = pick(hand, p.sim_hand);
+    let sides = drop_params(p.sim, [0.0; 3]).hand_sides;
+    let fail = |e: String, dirs| sim_failure(p.sim, e, dirs);
+    let static_hand = match sim::StaticHand::with_sides(&hm.vertices, &hm.faces, sides) {
+        Ok(h) => h,
+        Err(e) => return fail(e.to_string(), vec![]),
+    };
+    let mut dirs = vec![];
+    for axis in Axis::ALL {
+        let params = drop_params(p.sim, axis.vector(GRAVITY));
+        match sim::drop_test(&static_hand, body, pose.rotation, pose.translation, &params) {
+            Ok(r) => dirs.push(direction(axis, &r)),
+            Err(e) => return fail(format!("gravity {}: {e}", axis.name()), dirs),
+        }
+    }
+    let worst = dirs.iter().map(|d| d.translation_cm).fold(0.0, f64::max);
+    SimOutcome {
+        mode: mode_name(p.sim).into(),
+        engine: ENGINE.into(),
+        failed: false,
+        error: None,
+        displacement_cm: Some(worst),
+        success: Some(worst < STRICT_HOLD_CM),
+        sim_mode: None,
+        sim_status: None,
+        directions: dirs,
     }
 }
 

@@ -1,6 +1,7 @@
 //! graspbench's core: grasp records, object sets, hand models, geometry, metrics,
 //! protocols and the evaluation pipeline. See `docs/architecture.md` for the map.
 
+pub mod articulation;
 pub mod data;
 pub mod demo;
 pub mod error;

@@ -9,7 +9,6 @@ use parry3d::shape::TriMesh;
 
 use crate::error::{Error, Result};
 use crate::geometry::winding::WindingMesh;
-use crate::hand::kinematics::N_JOINTS;
 use crate::hand::skinned::{SkinnedHand, ZONE_NAMES};
 use crate::mesh::{Mesh, Vec3};
 
@@ -213,16 +212,10 @@ pub fn zone_vertices(hand: &SkinnedHand, zone: &str) -> Vec<usize> {
 
 /// Vertices whose largest skinning weight is on one of `joints`.
 pub fn dominated_by(hand: &SkinnedHand, joints: &[usize]) -> Vec<usize> {
-    hand.rig
-        .weights
-        .chunks_exact(N_JOINTS)
+    hand.bone_of_vertex
+        .iter()
         .enumerate()
-        .filter(|(_, w)| {
-            let top = (0..N_JOINTS)
-                .max_by(|&a, &b| w[a].total_cmp(&w[b]))
-                .unwrap();
-            joints.contains(&top)
-        })
+        .filter(|(_, b)| joints.contains(&usize::from(**b)))
         .map(|(i, _)| i)
         .collect()
 }

@@ -38,8 +38,17 @@ pub struct SimOutcome {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
     pub displacement_cm: Option<f64>,
-    /// Held: moved less than 2 cm (in every direction for strict).
+    /// Held: moved less than 2 cm (`strict`: and turned less than 15 deg, in every
+    /// direction).
     pub success: Option<bool>,
+    /// `strict` with [`crate::evaluate::EvalOptions::actuated_strict`]: `actuated` (the
+    /// articulated hand squeezed); absent for the static hand.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sim_mode: Option<String>,
+    /// What the simulation changed or skipped: the penetration gate, joints outside their
+    /// human range, links replaced by capsules.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sim_status: Option<String>,
     pub directions: Vec<DirectionResult>,
 }
 

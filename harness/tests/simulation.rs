@@ -102,3 +102,75 @@ fn oakink_displacement_counts_the_initial_offset() {
     assert!((at_origin.displacement_cm.unwrap() - free_fall_cm(35.0)).abs() < 1e-3);
     assert_eq!(off.sim.unwrap().mode, "legacy-from-origin");
 }
+
+/// The demo's records on the primitives, scored under `strict` with the articulated hand.
+fn actuated_demo(
+    edit: impl Fn(&mut harness::grasp::GraspRecord),
+) -> Vec<(String, harness::results::Figures)> {
+    use harness::evaluate::{EvalOptions, Evaluator};
+    let dir = tempfile::tempdir().unwrap();
+    let set = harness::objects::ObjectSet::primitives();
+    let path = harness::demo::write_demo_grasps(&set, dir.path()).unwrap();
+    let opts = EvalOptions {
+        actuated_strict: true,
+        ..EvalOptions::default()
+    };
+    let warn = |_: String| {};
+    let strict = harness::protocol::by_name("strict").unwrap();
+    let ev = Evaluator::new(
+        &set,
+        strict,
+        opts,
+        sim::DecompositionCache::disabled(),
+        &warn,
+    );
+    let ctx = harness::hand::HandContext::new(dir.path().into(), None);
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| harness::grasp::parse_line(l).unwrap())
+        .filter(|r| r.object == "primitives/cylinder" || r.object == "primitives/box")
+        .map(|mut r| {
+            edit(&mut r);
+            let f = ev.evaluate(&r, &ctx).unwrap();
+            (r.method.clone(), f)
+        })
+        .collect()
+}
+
+#[test]
+fn the_articulated_hand_gates_deep_grasps_and_drops_hands_that_do_not_grip() {
+    // Pushed 12 mm further along the palm normal (+y), every grasp is deeper than the
+    // 1 cm gate; touching (a flat hand 1 mm short, which cannot squeeze) and missing
+    // (2 cm short) hands never hold.
+    for (method, f) in actuated_demo(|r| {
+        if r.method == "wrap" {
+            r.hand.transl.as_mut().unwrap()[1] += 0.012;
+        }
+    }) {
+        let sim = f.sim.as_ref().unwrap();
+        assert_eq!(sim.sim_mode.as_deref(), Some("actuated"));
+        match method.as_str() {
+            "wrap" => {
+                assert!(f.max_depth_cm > 1.0, "{f:?}");
+                assert_eq!(sim.success, Some(false));
+                assert!(sim.directions.is_empty());
+                assert!(
+                    sim.sim_status.as_deref().unwrap().starts_with("gated"),
+                    "{sim:?}"
+                );
+            }
+            "touch" | "miss" => {
+                assert!(f.max_depth_cm < 1.0);
+                assert_eq!(sim.success, Some(false), "{method}: {sim:?}");
+                assert_eq!(sim.directions.len(), 6);
+            }
+            _ => {}
+        }
+    }
+}
+
+#[test]
+fn the_articulated_hand_gives_the_same_bits_twice() {
+    assert_eq!(actuated_demo(|_| {}), actuated_demo(|_| {}));
+}

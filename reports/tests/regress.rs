@@ -71,6 +71,8 @@ fn grasp(protocol: &str, method: &str, i: usize, v: Vals) -> GraspResult {
                 error: None,
                 displacement_cm: Some(v.displacement),
                 success: Some(v.displacement < 2.0),
+                sim_mode: None,
+                sim_status: None,
                 directions: Vec::new(),
             }),
             contact_vertices: None,

@@ -3,7 +3,7 @@
 
 use parry3d::shape::TriMeshFlags;
 use rapier3d::math::{Matrix, Pose, Vector};
-use rapier3d::prelude::{MassProperties, SharedShape};
+use rapier3d::prelude::{MassProperties, RigidBodyBuilder, SharedShape};
 use serde::{Deserialize, Serialize};
 
 use crate::drop_test::{Inertia, Mass};
@@ -109,9 +109,18 @@ impl ObjectBody {
         &self.shape
     }
 
-    /// The hulls' bounding box in the body frame (origin at the vertex mean).
-    pub(crate) fn local_aabb(&self) -> (Vector, Vector) {
-        self.aabb
+    /// The eight corners of the hulls' bounding box in the body frame (origin at the
+    /// vertex mean).
+    pub(crate) fn local_corners(&self) -> [Vector; 8] {
+        let (lo, hi) = self.aabb;
+        std::array::from_fn(|k| {
+            let pick = |bit: u32, a: f32, b: f32| if k & (1 << bit) == 0 { a } else { b };
+            Vector::new(
+                pick(0, lo.x, hi.x),
+                pick(1, lo.y, hi.y),
+                pick(2, lo.z, hi.z),
+            )
+        })
     }
 
     /// Mass, centre of mass (body frame) and inertia for a mass model: [`Mass::Fixed`] puts
@@ -140,6 +149,18 @@ impl ObjectBody {
         }
         props
     }
+}
+
+/// A dynamic body at `pose` whose motion nothing but contacts and forces alters: no
+/// sleeping, no damping (bullet's defaults have none either); its colliders weigh
+/// nothing, so its mass is exactly `props`.
+pub(crate) fn free_body(pose: Pose, props: MassProperties) -> RigidBodyBuilder {
+    RigidBodyBuilder::dynamic()
+        .pose(pose)
+        .additional_mass_properties(props)
+        .can_sleep(false)
+        .linear_damping(0.0)
+        .angular_damping(0.0)
 }
 
 /// The same mass with its inertia moved to the frame origin (parallel axis theorem).

@@ -3,8 +3,8 @@
 
 use rapier3d::math::{Matrix, Pose, Rotation, Vector};
 use rapier3d::prelude::{
-    CoefficientCombineRule, ColliderBuilder, IntegrationParameters, PhysicsWorld, RigidBodyBuilder,
-    RigidBodyHandle, SpringCoefficients,
+    CoefficientCombineRule, ColliderBuilder, IntegrationParameters, PhysicsWorld, RigidBodyHandle,
+    SpringCoefficients,
 };
 
 use serde::{Deserialize, Serialize};
@@ -219,19 +219,7 @@ pub fn drop_test(
     let (mut world, body) = scene(hand, object, pose, params);
     let local_com = world.bodies[body].local_center_of_mass();
     run(&mut world, params.steps)?;
-    let end = *world.bodies[body].position();
-    let offset = (end * local_com).as_dvec3() - (pose * local_com).as_dvec3();
-    let turn = end.rotation * pose.rotation.inverse();
-    let half_angle = turn
-        .xyz()
-        .as_dvec3()
-        .length()
-        .atan2(f64::from(turn.w).abs());
-    let result = DropResult {
-        translation_m: offset.length(),
-        rotation_rad: 2.0 * half_angle,
-        final_offset: offset.to_array(),
-    };
+    let result = motion(pose, *world.bodies[body].position(), local_com);
     if !(result.translation_m.is_finite() && result.rotation_rad.is_finite()) {
         return Err(SimError::NonFinite {
             step: params.steps,
@@ -239,6 +227,22 @@ pub fn drop_test(
         });
     }
     Ok(result)
+}
+
+/// How a body moved from pose `start` to `end`, measured at `local_com` (body frame).
+pub(crate) fn motion(start: Pose, end: Pose, local_com: Vector) -> DropResult {
+    let offset = (end * local_com).as_dvec3() - (start * local_com).as_dvec3();
+    let turn = end.rotation * start.rotation.inverse();
+    let half_angle = turn
+        .xyz()
+        .as_dvec3()
+        .length()
+        .atan2(f64::from(turn.w).abs());
+    DropResult {
+        translation_m: offset.length(),
+        rotation_rad: 2.0 * half_angle,
+        final_offset: offset.to_array(),
+    }
 }
 
 /// How far a free body falls in the test's steps: the integrator (semi-implicit Euler,
@@ -264,15 +268,7 @@ fn untouched_fall(
     pose: Pose,
     params: &DropParams,
 ) -> Option<DropResult> {
-    let (lo, hi) = object.local_aabb();
-    let corners = (0..8).map(|k| {
-        let pick = |bit: u32, a: f32, b: f32| if k & (1 << bit) == 0 { a } else { b };
-        pose * Vector::new(
-            pick(0, lo.x, hi.x),
-            pick(1, lo.y, hi.y),
-            pick(2, lo.z, hi.z),
-        )
-    });
+    let corners = object.local_corners().map(|c| pose * c);
     let (mut mins, mut maxs) = (
         Vector::splat(f32::INFINITY),
         Vector::splat(f32::NEG_INFINITY),
@@ -320,7 +316,7 @@ fn run(world: &mut PhysicsWorld, steps: u32) -> Result<(), SimError> {
 }
 
 /// The body frame (the object's vertex mean) in the scene: x' = R (x_mean + x_local) + t.
-fn body_pose(
+pub(crate) fn body_pose(
     object: &ObjectBody,
     rotation: [[f64; 3]; 3],
     translation: [f64; 3],
@@ -394,14 +390,8 @@ fn scene(
             .restitution_combine_rule(product),
         None,
     );
-    let body = world.insert_body(
-        RigidBodyBuilder::dynamic()
-            .pose(pose)
-            .additional_mass_properties(object.mass_properties(&params.mass, params.inertia))
-            .can_sleep(false)
-            .linear_damping(0.0)
-            .angular_damping(0.0),
-    );
+    let props = object.mass_properties(&params.mass, params.inertia);
+    let body = world.insert_body(crate::bodies::free_body(pose, props));
     world.insert_collider(
         ColliderBuilder::new(object.shape().clone())
             .density(0.0)

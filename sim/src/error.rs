@@ -40,6 +40,14 @@ pub enum SimError {
         /// The steps the drop test was asked to run.
         steps: u32,
     },
+    /// The object was thrown: faster or farther than a hold can move it.
+    #[error("the simulation diverged: the object moved {travel_m:.3} m at {speed_m_s:.2} m/s, more than a hold can move it")]
+    Diverged {
+        /// Distance from its start (m).
+        travel_m: f64,
+        /// Its speed (m/s).
+        speed_m_s: f64,
+    },
     /// The decomposition cache could not be read or written.
     #[error("decomposition cache {}: {source}; set GRASPBENCH_CACHE to a writable directory or disable the cache", path.display())]
     Io {

@@ -7,19 +7,25 @@
 //! - [`ObjectBody`] (per object) and [`StaticHand`] (per grasp): shapes built once and
 //!   shared;
 //! - [`drop_test`] with [`DropParams::legacy`] (GraspTTA/ObMan's pybullet scene) or
-//!   [`DropParams::strict`]: rapier3d, single-threaded and deterministic.
+//!   [`DropParams::strict`]: rapier3d, single-threaded and deterministic;
+//! - [`ArticulatedHand`] and [`squeeze_test`]: `strict`'s articulated hand, which squeezes
+//!   the object and holds it against its weight in several directions.
 
 #![warn(missing_docs)]
 
+mod articulated;
 mod bodies;
 mod cache;
 mod decomposition;
 mod drop_test;
 mod error;
 mod mesh;
+mod squeeze;
 
+pub use articulated::{ArticulatedHand, JointSpec, LinkSpec, FALLBACK_CAPSULE_RADIUS_M};
 pub use bodies::{HandSides, ObjectBody, StaticHand};
 pub use cache::{CacheOutcome, DecompositionCache};
 pub use decomposition::{decompose, Decomposition, DecompositionParams, HullSource};
 pub use drop_test::{drop_test, free_fall_m, DropParams, DropResult, Inertia, Mass};
 pub use error::SimError;
+pub use squeeze::{squeeze_test, SqueezeParams, SqueezeResult};

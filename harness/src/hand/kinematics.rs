@@ -47,8 +47,8 @@ pub struct Rig {
     pub posedirs: Vec<f64>,
     /// Where the rest joints come from.
     pub joints: RestJoints,
-    /// (V, 16) row-major.
-    pub weights: Vec<f64>,
+    /// (V, 16) row-major; shared with every posed hand's skeleton.
+    pub weights: std::sync::Arc<[f64]>,
     /// Parent of each joint; the root's is `None`. Parents come before children.
     pub parents: [Option<usize>; N_JOINTS],
 }
@@ -67,6 +67,10 @@ pub enum RestJoints {
 pub struct Posed {
     pub vertices: Vec<Vec3>,
     pub joints: Vec<Vec3>,
+    /// Each joint's global rotation.
+    pub rotations: Vec<Mat3>,
+    /// The shaped rest joints (before posing and `transl`).
+    pub rest_joints: Vec<Vec3>,
 }
 
 /// The full 48-value pose from a record's `global_orient` and `hand_pose`: either
@@ -255,6 +259,8 @@ pub fn pose_rig_on(
             .map(add)
             .collect(),
         joints: global.iter().map(|g| add(g.t)).collect(),
+        rotations: global.iter().map(|g| g.r).collect(),
+        rest_joints: joints,
     }
 }
 

@@ -307,6 +307,7 @@ fn check(
     }));
     Ok(SkinnedHand {
         side,
+        bone_of_vertex: super::skinned::bones_of_vertices(&weights.values),
         rig: Rig {
             v_template: v_template
                 .values
@@ -317,7 +318,7 @@ fn check(
             n_betas,
             posedirs,
             joints: RestJoints::Regressed(j_regressor.values),
-            weights: weights.values,
+            weights: weights.values.into(),
             parents: PARENTS,
         },
         open_faces: faces.into(),

@@ -38,6 +38,27 @@ pub struct HandMesh {
     pub fingertips: Option<[usize; 5]>,
     /// The wrist's boundary loop that [`HandMesh::sealed`] closes (MANO).
     pub seal_ring: Option<Arc<[u32]>>,
+    /// The posed skeleton, for parametric hands: what `strict` articulates.
+    pub skeleton: Option<Arc<Skeleton>>,
+}
+
+/// A parametric hand's skeleton as posed for a grasp, with what it takes to build its
+/// articulated body: joints, their rotations and pose, and which bone each vertex follows.
+#[derive(Clone, Debug)]
+pub struct Skeleton {
+    pub parents: [Option<usize>; kinematics::N_JOINTS],
+    /// Rest joints (shaped, unposed, without `transl`).
+    pub rest_joints: [Vec3; kinematics::N_JOINTS],
+    /// Posed joints (grasp frame).
+    pub joints: [Vec3; kinematics::N_JOINTS],
+    /// Each joint's global rotation.
+    pub rotations: [kinematics::Mat3; kinematics::N_JOINTS],
+    /// The 48 axis-angle values the hand was posed with (mean pose included).
+    pub pose: [f64; kinematics::N_POSE],
+    /// Per vertex, the joint with the largest skinning weight.
+    pub bone_of_vertex: Arc<[u8]>,
+    /// Skinning weights, (V, 16) row-major.
+    pub weights: Arc<[f64]>,
 }
 
 impl HandMesh {
@@ -51,6 +72,7 @@ impl HandMesh {
             contact_zones: None,
             fingertips: None,
             seal_ring: None,
+            skeleton: None,
         }
     }
 

@@ -68,13 +68,14 @@ fn parse(text: &str) -> SkinnedHand {
     mean_pose.copy_from_slice(&a.relaxed_mean_pose);
     SkinnedHand {
         side: Side::Right,
+        bone_of_vertex: super::skinned::bones_of_vertices(&weights),
         rig: Rig {
             v_template: a.vertices,
             shapedirs: Vec::new(),
             n_betas: 0,
             posedirs: Vec::new(),
             joints: RestJoints::Fixed(Box::new(joints)),
-            weights,
+            weights: weights.into(),
             parents: PARENTS,
         },
         open_faces: a.faces[..a.n_open_faces].into(),

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use super::kinematics::{full_pose, pose_rig_on, RestJoints, Rig, N_POSE};
 use super::mano::Side;
-use super::HandMesh;
+use super::{HandMesh, Skeleton};
 use crate::error::{Error, Result};
 use crate::grasp::HandSpec;
 use crate::mesh::Vec3;
@@ -45,6 +45,21 @@ pub struct SkinnedHand {
     /// The wrist's boundary loop for HALO's seal ([`HandMesh::sealed`]); `None` where the
     /// closed faces already are that seal.
     pub seal_ring: Option<Arc<[u32]>>,
+    /// Per vertex, the joint with the largest skinning weight (ties: the later joint).
+    pub bone_of_vertex: Arc<[u8]>,
+}
+
+/// Per vertex of a (V, 16) weight matrix, the joint with the largest weight: the bone
+/// whose link the vertex belongs to in `strict`'s articulated hand.
+pub fn bones_of_vertices(weights: &[f64]) -> Arc<[u8]> {
+    weights
+        .chunks_exact(super::kinematics::N_JOINTS)
+        .map(|w| {
+            (0..w.len())
+                .max_by(|&a, &b| w[a].total_cmp(&w[b]))
+                .unwrap_or(0) as u8
+        })
+        .collect()
 }
 
 impl SkinnedHand {
@@ -108,6 +123,15 @@ impl SkinnedHand {
             }
         };
         let posed = pose_rig_on(&self.rig, template, &pose, betas, transl);
+        let skeleton = Skeleton {
+            parents: self.rig.parents,
+            rest_joints: std::array::from_fn(|j| posed.rest_joints[j]),
+            joints: std::array::from_fn(|j| posed.joints[j]),
+            rotations: std::array::from_fn(|j| posed.rotations[j]),
+            pose,
+            bone_of_vertex: self.bone_of_vertex.clone(),
+            weights: self.rig.weights.clone(),
+        };
         let mut points = posed.joints;
         points.extend(self.fingertips.iter().map(|&i| posed.vertices[i]));
         Ok(HandMesh {
@@ -118,6 +142,7 @@ impl SkinnedHand {
             contact_zones: Some(self.contact_zones.clone()),
             fingertips: Some(self.fingertips),
             seal_ring: self.seal_ring.clone(),
+            skeleton: Some(Arc::new(skeleton)),
         })
     }
 
