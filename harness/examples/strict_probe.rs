@@ -27,7 +27,7 @@ fn main() {
         }
     };
     let strict = harness::protocol::by_name("strict").unwrap();
-    let decomposition = EvalOptions::default().decomposition_for(strict);
+    let decomposition = harness::evaluate::squeeze_decomposition(&EvalOptions::default());
     let cache = sim::DecompositionCache::from_env();
     let ctx = HandContext::new(grasps.parent().unwrap().into(), None);
     let variants = variants();
@@ -154,6 +154,7 @@ fn variants() -> Vec<(String, sim::SqueezeParams, ArticulationParams)> {
                 "ts" => a.torque_scale = v,
                 "clear" => a.clearance_m = v,
                 "sq" => a.squeeze_fraction = v,
+                "hinge" => a.hinges = v > 0.0,
                 "ramp" => p.ramp_s = v,
                 "mu" => p.friction = v,
                 "pen" => p.allowed_penetration_m = v,

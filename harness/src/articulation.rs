@@ -24,7 +24,7 @@ use crate::mesh::{add, cross, dot, norm, scale, sub, Vec3};
 use crate::pose::Pose;
 
 /// What shapes the articulated hand beyond the hand model.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct ArticulationParams {
     /// A finger link is clear of the object when every vertex is this far from it (m).
     pub clearance_m: f64,
@@ -32,6 +32,9 @@ pub struct ArticulationParams {
     pub torque_scale: f64,
     /// The squeeze target is `q_g + f (q_g - q_p)`: BODex's rule is f = 1.
     pub squeeze_fraction: f64,
+    /// The fingers' middle and end joints and the thumb's end joint are hinges (as
+    /// anatomy has them) instead of MANO's ball joints.
+    pub hinges: bool,
 }
 
 impl ArticulationParams {
@@ -40,6 +43,7 @@ impl ArticulationParams {
             clearance_m: CLEARANCE_M,
             torque_scale: 1.0,
             squeeze_fraction: SQUEEZE_FRACTION,
+            hinges: true,
         }
     }
 }
@@ -206,6 +210,7 @@ pub fn articulate(
                 limits,
                 squeeze: [squeeze, 0.0, 0.0],
                 max_torque: [cap, cap * OFF_AXIS_TORQUE, cap * OFF_AXIS_TORQUE],
+                hinge: params.hinges && segment > 0,
             }
         });
         links.push(sim::LinkSpec {

@@ -109,10 +109,6 @@ pub struct EvalOptions {
     pub hand_model: Option<String>,
     /// The folder with the user's MANO files (MANO_RIGHT/MANO_LEFT .pkl (or .npz)).
     pub mano_dir: Option<std::path::PathBuf>,
-    /// `strict` with the articulated hand that squeezes (parametric hands; work in
-    /// progress, off by default and not reachable from the CLI: on the demo's grasps the
-    /// squeeze does not yet hold what it should, see docs/protocols.md).
-    pub actuated_strict: bool,
     /// VHACD settings; the protocol sets `max_hull_vertices` (see [`EvalOptions::decomposition_for`]).
     pub decomposition: sim::DecompositionParams,
 }
@@ -140,7 +136,6 @@ impl Default for EvalOptions {
             simulate: true,
             hand_model: None,
             mano_dir: None,
-            actuated_strict: false,
             decomposition: sim::DecompositionParams::default(),
         }
     }
@@ -470,19 +465,32 @@ fn simulate(
         }
         SimRule::Strict => {
             let gap = |points: &[Vec3], cap: f64| gap_to(object, pose, points, cap);
-            let articulated = ev
-                .options
-                .actuated_strict
-                .then(|| {
-                    let params = crate::articulation::ArticulationParams::strict();
-                    crate::articulation::articulate(hand, &gap, &params)
-                })
-                .flatten();
-            match articulated {
-                Some(art) => Ok(actuated(&body, pose, &art, max_depth_m)),
-                None => Ok(static_strict(ev, &body, pose, hand)),
+            let params = crate::articulation::ArticulationParams::strict();
+            match crate::articulation::articulate(hand, &gap, &params) {
+                Some(art) => {
+                    let squeezed = object.body(&ev.cache, &squeeze_decomposition(&ev.options))?;
+                    Ok(actuated(&squeezed, pose, &art, max_depth_m))
+                }
+                None => {
+                    (ev.warn)(STATIC_STRICT_WARNING.into());
+                    Ok(static_strict(ev, &body, pose, hand))
+                }
             }
         }
+    }
+}
+
+/// What a run says when `strict` met a mesh hand.
+pub const STATIC_STRICT_WARNING: &str = "strict: mesh hands (no skeleton) cannot squeeze; their grasps ran the static drop (sim_mode = static in the JSONL)";
+
+/// The decomposition `strict`'s articulated hand squeezes: the legacy protocols' hulls
+/// of at most 64 vertices (one cached decomposition serves both): support-point queries
+/// scan every vertex, and exact hulls cost 25% more time for the same outcomes on the
+/// HO3D objects' `heuristic` grasps.
+pub fn squeeze_decomposition(options: &EvalOptions) -> sim::DecompositionParams {
+    sim::DecompositionParams {
+        max_hull_vertices: 64,
+        ..options.decomposition.clone()
     }
 }
 
@@ -600,6 +608,7 @@ fn actuated(
         sim_status: (!notes.is_empty()).then(|| notes.join("; ")),
         directions,
     };
+    let params = sim::SqueezeParams::strict();
     if max_depth_m > STRICT_GATE_M {
         notes.insert(
             0,
@@ -609,7 +618,9 @@ fn actuated(
                 STRICT_GATE_M * 100.0
             ),
         );
-        return outcome(false, None, vec![], notes);
+        // Dropped as if nothing held it, so that a mean displacement does not reward
+        // the penetration that the gate exists to punish.
+        return outcome(false, Some(params.free_flight_m() * 100.0), vec![], notes);
     }
     let with_mode = |mut o: SimOutcome| {
         o.sim_mode = Some("actuated".into());
@@ -627,7 +638,6 @@ fn actuated(
         ));
     }
     let forces = Axis::ALL.map(|a| a.vector(1.0));
-    let params = sim::SqueezeParams::strict();
     match sim::squeeze_test(
         &hand,
         body,
@@ -663,7 +673,10 @@ fn static_strict(
     let p = ev.protocol;
     let hm = pick(hand, p.sim_hand);
     let sides = drop_params(p.sim, [0.0; 3]).hand_sides;
-    let fail = |e: String, dirs| sim_failure(p.sim, e, dirs);
+    let fail = |e: String, dirs| SimOutcome {
+        sim_mode: Some("static".into()),
+        ..sim_failure(p.sim, e, dirs)
+    };
     let static_hand = match sim::StaticHand::with_sides(&hm.vertices, &hm.faces, sides) {
         Ok(h) => h,
         Err(e) => return fail(e.to_string(), vec![]),
@@ -684,8 +697,8 @@ fn static_strict(
         error: None,
         displacement_cm: Some(worst),
         success: Some(worst < STRICT_HOLD_CM),
-        sim_mode: None,
-        sim_status: None,
+        sim_mode: Some("static".into()),
+        sim_status: Some("a mesh hand has no joints: the static drop".into()),
         directions: dirs,
     }
 }

@@ -295,9 +295,14 @@ pub fn run(
                 "mode": protocol.sim,
                 "gravity_axis": if protocol.sim != crate::protocol::SimRule::Strict { options.gravity_axis.name() } else { "all six".into() },
                 "parameters": match protocol.sim {
-                    crate::protocol::SimRule::Legacy | crate::protocol::SimRule::LegacyFromOrigin => sim::DropParams::legacy(options.gravity_axis.vector(crate::evaluate::GRAVITY)),
-                    // One of the six; the others differ only in the gravity direction.
-                    crate::protocol::SimRule::Strict => sim::DropParams::strict(crate::evaluate::Axis::ALL[0].vector(crate::evaluate::GRAVITY)),
+                    crate::protocol::SimRule::Legacy | crate::protocol::SimRule::LegacyFromOrigin => serde_json::json!(sim::DropParams::legacy(options.gravity_axis.vector(crate::evaluate::GRAVITY))),
+                    crate::protocol::SimRule::Strict => serde_json::json!({
+                        "actuated": sim::SqueezeParams::strict(),
+                        "hand": crate::articulation::ArticulationParams::strict(),
+                        "squeeze_decomposition": crate::evaluate::squeeze_decomposition(&options),
+                        // One of the six; the others differ only in the gravity direction.
+                        "static (mesh hands)": sim::DropParams::strict(crate::evaluate::Axis::ALL[0].vector(crate::evaluate::GRAVITY)),
+                    }),
                     crate::protocol::SimRule::None => unreachable!("no simulation section without a drop test"),
                 },
                 "decomposition": options.decomposition_for(protocol),

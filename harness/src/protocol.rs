@@ -120,8 +120,10 @@ const GRASPTTA: Protocol = Protocol {
 pub const PROTOCOLS: &[Protocol] = &[
     Protocol {
         name: "strict",
-        version: 1,
-        summary: "graspbench's corrected protocol: closed hand, winding-number inside test, filled 1 mm voxels, six-direction 1 s drop test",
+        // 2: an articulated hand squeezes and holds against m g in six directions
+        // (1: a static hand, the object dropped for 1 s in six directions).
+        version: 2,
+        summary: "graspbench's corrected protocol: closed hand, winding-number inside test, filled 1 mm voxels, an articulated hand that squeezes and holds the object against its weight in six directions",
         inside: InsideTest::WindingNumber,
         depth: DepthRule::Surface,
         volume: VolumeRule::Filled { pitch_m: 0.001, hand: HandFaces::Closed },

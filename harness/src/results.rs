@@ -41,8 +41,8 @@ pub struct SimOutcome {
     /// Held: moved less than 2 cm (`strict`: and turned less than 15 deg, in every
     /// direction).
     pub success: Option<bool>,
-    /// `strict` with [`crate::evaluate::EvalOptions::actuated_strict`]: `actuated` (the
-    /// articulated hand squeezed); absent for the static hand.
+    /// `strict`: `actuated` (the articulated hand squeezed) or `static` (a mesh hand,
+    /// which has no joints, held still).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sim_mode: Option<String>,
     /// What the simulation changed or skipped: the penetration gate, joints outside their

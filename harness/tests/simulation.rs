@@ -111,10 +111,7 @@ fn actuated_demo(
     let dir = tempfile::tempdir().unwrap();
     let set = harness::objects::ObjectSet::primitives();
     let path = harness::demo::write_demo_grasps(&set, dir.path()).unwrap();
-    let opts = EvalOptions {
-        actuated_strict: true,
-        ..EvalOptions::default()
-    };
+    let opts = EvalOptions::default();
     let warn = |_: String| {};
     let strict = harness::protocol::by_name("strict").unwrap();
     let ev = Evaluator::new(

@@ -34,7 +34,7 @@ pub struct LinkSpec {
     pub joint: Option<JointSpec>,
 }
 
-/// A ball joint with three motorised axes.
+/// A ball joint with three motorised axes, or a hinge about the first.
 #[derive(Clone, Debug, PartialEq)]
 pub struct JointSpec {
     /// The joint centre.
@@ -49,6 +49,9 @@ pub struct JointSpec {
     pub squeeze: [f64; 3],
     /// Per axis, the largest torque the motor applies (N m); 0 makes the joint limp.
     pub max_torque: [f64; 3],
+    /// A hinge turns about the first axis only (the others are locked, their fields
+    /// unused): fewer degrees of freedom make the articulated body's dynamics cheaper.
+    pub hinge: bool,
 }
 
 /// A built link: its shape in its body frame and the body frame in the scene.
@@ -212,12 +215,23 @@ pub(crate) fn joint_frame(j: &JointSpec) -> Pose {
     )
 }
 
+/// A link's hull keeps at most this many vertices (farthest-point sampling, as the
+/// object's hulls are capped): support-point queries, the narrow phase's inner loop, scan
+/// every vertex.
+pub const LINK_HULL_VERTICES: usize = 32;
+
 /// The convex hull of the points when it encloses a volume worth simulating.
 fn hull_with_volume(points: &[Vector]) -> Option<SharedShape> {
     if points.len() < 4 {
         return None;
     }
-    let shape = SharedShape::convex_hull(points)?;
+    let full = SharedShape::convex_hull(points)?;
+    let vertices = full.as_convex_polyhedron()?.points().to_vec();
+    let kept: Vec<Vector> = crate::decomposition::limit_vertices(&vertices, LINK_HULL_VERTICES)
+        .iter()
+        .map(|p| Vector::from_array(*p))
+        .collect();
+    let shape = SharedShape::convex_hull(&kept)?;
     // Thinner than 0.1 mm^3 per mm of extent is a sheet, not a finger segment.
     (shape.mass_properties(1.0).mass() > 1e-10).then_some(shape)
 }

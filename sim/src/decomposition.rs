@@ -144,7 +144,7 @@ pub(crate) fn cap_hull_vertices(decomp: &Decomposition, max: u32) -> Decompositi
     }
 }
 
-fn limit_vertices(hull: &[Vector], max: usize) -> Vec<[f32; 3]> {
+pub(crate) fn limit_vertices(hull: &[Vector], max: usize) -> Vec<[f32; 3]> {
     if hull.len() <= max.max(4) {
         return hull.iter().map(|p| p.to_array()).collect();
     }

@@ -15,7 +15,7 @@ use rapier3d::prelude::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::articulated::{to_vec, ArticulatedHand};
+use crate::articulated::{to_vec, ArticulatedHand, JointSpec};
 use crate::drop_test::{body_pose, motion, Inertia, Mass};
 use crate::{DropResult, ObjectBody, SimError};
 
@@ -85,7 +85,7 @@ impl SqueezeParams {
             mass: Mass::Density { kg_per_m3: 500.0 },
             link_density: 1100.0,
             friction: 1.0,
-            joint_stiffness: 4.0,
+            joint_stiffness: 8.0,
             joint_damping: 0.05,
             allowed_penetration_m: 5e-4,
             max_corrective_velocity_m_s: 0.02,
@@ -139,6 +139,13 @@ impl SqueezeParams {
                 "squeeze parameters {self:?} are not positive and finite"
             )))
         }
+    }
+
+    /// How far an object that nothing holds moves in one hold: the integrator's
+    /// g dt^2 n (n + 1) / 2 over the hold's n steps (0.5 s at 1/240 s: 123.5 cm).
+    pub fn free_flight_m(&self) -> f64 {
+        let n = f64::from(self.steps(self.hold_s));
+        self.gravity * self.dt * self.dt * n * (n + 1.0) / 2.0
     }
 
     fn steps(&self, seconds: f64) -> u32 {
@@ -318,14 +325,16 @@ impl Scene {
             let joint = match (link.parent, &link.joint) {
                 (Some(p), Some(spec)) => {
                     let parent_frame = hand.links[p].frame;
-                    let mut b = GenericJointBuilder::new(JointAxesMask::LOCKED_SPHERICAL_AXES)
+                    let locked = if spec.hinge {
+                        JointAxesMask::LOCKED_REVOLUTE_AXES
+                    } else {
+                        JointAxesMask::LOCKED_SPHERICAL_AXES
+                    };
+                    let mut b = GenericJointBuilder::new(locked)
                         .local_frame1(parent_frame.inverse() * link.frame)
                         .local_frame2(Pose::IDENTITY)
                         .contacts_enabled(false);
-                    for (k, axis) in [JointAxis::AngX, JointAxis::AngY, JointAxis::AngZ]
-                        .into_iter()
-                        .enumerate()
-                    {
+                    for (k, axis) in free_axes(spec) {
                         b = b
                             .limits(axis, [spec.limits[k][0] as f32, spec.limits[k][1] as f32])
                             .motor_model(axis, MotorModel::ForceBased)
@@ -380,10 +389,7 @@ impl Scene {
                 continue;
             };
             let joint = &mut multibody.link_mut(id).expect("the joint's link").joint.data;
-            for (k, axis) in [JointAxis::AngX, JointAxis::AngY, JointAxis::AngZ]
-                .into_iter()
-                .enumerate()
-            {
+            for (k, axis) in free_axes(spec) {
                 let motor = joint.motor(axis).copied().unwrap_or_default();
                 joint.set_motor_position(
                     axis,
@@ -461,6 +467,14 @@ impl Scene {
         let local_com = body.local_center_of_mass();
         Pose::from_parts(com - rotation * local_com, rotation)
     }
+}
+
+/// The joint's turning axes with their index in [`JointSpec`]'s per-axis fields.
+fn free_axes(spec: &JointSpec) -> impl Iterator<Item = (usize, JointAxis)> {
+    let axes = [JointAxis::AngX, JointAxis::AngY, JointAxis::AngZ];
+    axes.into_iter()
+        .enumerate()
+        .take(if spec.hinge { 1 } else { 3 })
 }
 
 /// Semi-implicit Euler under a constant acceleration: after n steps of h, the position

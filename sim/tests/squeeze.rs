@@ -62,6 +62,7 @@ fn gripper(gap: f64, squeeze: f64, torque: f64) -> ArticulatedHand {
                 limits: [[-1.0, 1.0]; 3],
                 squeeze: [squeeze, 0.0, 0.0],
                 max_torque: [torque; 3],
+                hinge: false,
             }),
         }
     };
@@ -147,6 +148,7 @@ fn a_cube_out_of_reach_flies_the_analytic_distance() {
     .unwrap();
     let n = (p.hold_s / p.dt).round() as u32;
     let want = free_fall(p.gravity, p.dt, n);
+    assert!((p.free_flight_m() - want).abs() < 1e-12);
     for (d, free) in r.directions.iter().zip(&r.free_from_s) {
         assert!(
             (d.translation_m - want).abs() < 1e-3 * want,
@@ -196,6 +198,7 @@ fn a_thin_link_becomes_a_capsule_and_is_named() {
             limits: [[0.0, 0.0]; 3],
             squeeze: [0.0; 3],
             max_torque: [1.0; 3],
+            hinge: false,
         }),
     });
     let hand = ArticulatedHand::new(&links).unwrap();
@@ -224,6 +227,7 @@ fn a_bad_description_is_an_error_not_a_panic() {
             limits: [[-1.0, 1.0]; 3],
             squeeze: [0.0; 3],
             max_torque: [1.0; 3],
+            hinge: false,
         }),
     });
     let e = ArticulatedHand::new(&hand).err().unwrap().to_string();
