@@ -80,6 +80,37 @@ fn good_lines(n: usize) -> Vec<String> {
 }
 
 #[test]
+fn strict_articulated_hand_gives_the_same_bytes_whatever_the_thread_count() {
+    // The demo's open-hand grasps of two objects: the articulated hand squeezes each.
+    let dir = tempfile::tempdir().unwrap();
+    let all =
+        harness::demo::write_demo_grasps(&harness::objects::ObjectSet::primitives(), dir.path())
+            .unwrap();
+    let lines: Vec<String> = std::fs::read_to_string(all)
+        .unwrap()
+        .lines()
+        .filter(|l| l.contains("primitives/box") || l.contains("primitives/torus"))
+        .map(String::from)
+        .collect();
+    let grasps = dir.path().join("two.jsonl");
+    std::fs::write(&grasps, lines.join("\n") + "\n").unwrap();
+    let (a, b) = (dir.path().join("t1"), dir.path().join("t2"));
+    for (out, t) in [(&a, "1"), (&b, "2")] {
+        let o = eval(&grasps, out, &["--protocol", "strict", "--threads", t]);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let jsonl = std::fs::read_to_string(a.join("grasps.jsonl")).unwrap();
+    assert_eq!(jsonl.matches(r#""sim_mode":"actuated""#).count(), 8);
+    for f in ["grasps.csv", "grasps.jsonl", "summary.json"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} differs"
+        );
+    }
+}
+
+#[test]
 fn same_bytes_whatever_the_thread_count() {
     let (dir, grasps) = setup(&good_lines(9));
     let (a, b) = (dir.path().join("t1"), dir.path().join("t2"));
