@@ -111,6 +111,27 @@ fn strict_articulated_hand_gives_the_same_bytes_whatever_the_thread_count() {
 }
 
 #[test]
+fn strict_runs_mesh_hands_static_and_says_so() {
+    // Mesh hands have no joints to squeeze with: each is flagged, counted and warned.
+    let (dir, grasps) = setup(&good_lines(3));
+    let out = dir.path().join("out");
+    let o = eval(&grasps, &out, &["--protocol", "strict"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let jsonl = std::fs::read_to_string(out.join("grasps.jsonl")).unwrap();
+    assert_eq!(jsonl.matches(r#""sim_mode":"static""#).count(), 3);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["methods"]["m"]["n_static_sim"], 3);
+    let warnings = summary["warnings"].as_array().unwrap();
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.as_str().unwrap().contains("mesh hands")),
+        "{warnings:?}"
+    );
+}
+
+#[test]
 fn same_bytes_whatever_the_thread_count() {
     let (dir, grasps) = setup(&good_lines(9));
     let (a, b) = (dir.path().join("t1"), dir.path().join("t2"));

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::results::GraspResult;
+use crate::results::{GraspResult, SimOutcome};
 use crate::rng::SplitMix64;
 
 pub const SUMMARY_SCHEMA: &str = "graspbench.summary/v1";
@@ -71,7 +71,15 @@ pub struct MethodSummary {
     pub n_failed: usize,
     /// Grasps whose drop test failed (scored 10 cm under legacy rules).
     pub n_sim_failed: usize,
+    /// `strict`: grasps whose hand has no skeleton (a mesh hand) and so ran the static
+    /// drop instead of the articulated hand's squeeze.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub n_static_sim: usize,
     pub figures: BTreeMap<String, Stats>,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// Per method (sorted by name). A figure no grasp has (e.g. `contact_2mm` outside
@@ -95,19 +103,23 @@ pub fn summarize(results: &[GraspResult]) -> BTreeMap<String, MethodSummary> {
                 figures.insert(name.to_string(), s);
             }
             diversity(&rs, &mut figures);
-            let n_sim_failed = rs
-                .iter()
-                .filter(|r| {
-                    r.figures
-                        .as_ref()
-                        .and_then(|f| f.sim.as_ref())
-                        .is_some_and(|s| s.failed)
-                })
-                .count();
+            let count_sims = |what: &dyn Fn(&SimOutcome) -> bool| {
+                rs.iter()
+                    .filter(|r| {
+                        r.figures
+                            .as_ref()
+                            .and_then(|f| f.sim.as_ref())
+                            .is_some_and(what)
+                    })
+                    .count()
+            };
+            let n_sim_failed = count_sims(&|s| s.failed);
+            let n_static_sim = count_sims(&|s| s.sim_mode.as_deref() == Some("static"));
             let summary = MethodSummary {
                 n_grasps: rs.len(),
                 n_failed: rs.iter().filter(|r| !r.is_ok()).count(),
                 n_sim_failed,
+                n_static_sim,
                 figures,
             };
             (m, summary)
