@@ -27,7 +27,7 @@ fn main() {
         }
     };
     let strict = harness::protocol::by_name("strict").unwrap();
-    let decomposition = harness::evaluate::squeeze_decomposition(&EvalOptions::default());
+    let decomposition = EvalOptions::default().decomposition_for(strict);
     let cache = sim::DecompositionCache::from_env();
     let ctx = HandContext::new(grasps.parent().unwrap().into(), None);
     let variants = variants();

@@ -464,13 +464,18 @@ fn simulate(
             Ok(legacy_drop(ev, object, &body, pose, hand))
         }
         SimRule::Strict => {
-            let gap = |points: &[Vec3], cap: f64| gap_to(object, pose, points, cap);
+            // A gated grasp is not simulated: it needs no pregrasp, so no distance queries.
+            let gated = max_depth_m > STRICT_GATE_M;
+            let gap = |points: &[Vec3], cap: f64| {
+                if gated {
+                    cap
+                } else {
+                    gap_to(object, pose, points, cap)
+                }
+            };
             let params = crate::articulation::ArticulationParams::strict();
             match crate::articulation::articulate(hand, &gap, &params) {
-                Some(art) => {
-                    let squeezed = object.body(&ev.cache, &squeeze_decomposition(&ev.options))?;
-                    Ok(actuated(&squeezed, pose, &art, max_depth_m))
-                }
+                Some(art) => Ok(actuated(&body, pose, &art, max_depth_m)),
                 None => {
                     (ev.warn)(STATIC_STRICT_WARNING.into());
                     Ok(static_strict(ev, &body, pose, hand))
@@ -482,17 +487,6 @@ fn simulate(
 
 /// What a run says when `strict` met a mesh hand.
 pub const STATIC_STRICT_WARNING: &str = "strict: mesh hands (no skeleton) cannot squeeze; their grasps ran the static drop (sim_mode = static in the JSONL)";
-
-/// The decomposition `strict`'s articulated hand squeezes: the legacy protocols' hulls
-/// of at most 64 vertices (one cached decomposition serves both): support-point queries
-/// scan every vertex, and exact hulls cost 25% more time for the same outcomes on the
-/// HO3D objects' `heuristic` grasps.
-pub fn squeeze_decomposition(options: &EvalOptions) -> sim::DecompositionParams {
-    sim::DecompositionParams {
-        max_hull_vertices: 64,
-        ..options.decomposition.clone()
-    }
-}
 
 /// A simulation that could not run or blew up: flagged, with the legacy code's 10 cm
 /// where a legacy protocol scores one; never held.
@@ -571,11 +565,7 @@ pub fn gap_to(object: &PreparedObject, pose: &Pose, points: &[Vec3], margin: f64
         .iter()
         .filter_map(|v| object.surface.distance_within(*v, margin))
         .fold(margin, f64::min);
-    let n = local.len() as f64;
-    let c = local.iter().fold([0.0; 3], |c, v| {
-        [c[0] + v[0] / n, c[1] + v[1] / n, c[2] + v[2] / n]
-    });
-    if object.winding().contains(c) {
+    if object.winding().contains(crate::placement::mean(&local)) {
         0.0
     } else {
         nearest

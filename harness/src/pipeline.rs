@@ -299,7 +299,6 @@ pub fn run(
                     crate::protocol::SimRule::Strict => serde_json::json!({
                         "actuated": sim::SqueezeParams::strict(),
                         "hand": crate::articulation::ArticulationParams::strict(),
-                        "squeeze_decomposition": crate::evaluate::squeeze_decomposition(&options),
                         // One of the six; the others differ only in the gravity direction.
                         "static (mesh hands)": sim::DropParams::strict(crate::evaluate::Axis::ALL[0].vector(crate::evaluate::GRAVITY)),
                     }),

@@ -22,7 +22,11 @@ pub struct PreparedObject {
     oriented: OnceLock<Result<SurfaceMesh, String>>,
     voxels: OnceLock<(u32, Vec<Vec3>, f64)>,
     shell: OnceLock<(f64, Result<Vec<Vec3>, String>)>,
-    body: OnceLock<Result<Arc<sim::ObjectBody>, String>>,
+    /// The body and the decomposition it was built from (one per object and run).
+    body: OnceLock<(
+        sim::DecompositionParams,
+        Result<Arc<sim::ObjectBody>, String>,
+    )>,
 }
 
 impl PreparedObject {
@@ -110,23 +114,30 @@ impl PreparedObject {
         (self.watertight && v > 0.0).then_some(v)
     }
 
-    /// The object as a rigid body from its (cached) convex decomposition.
+    /// The object as a rigid body from its (cached) convex decomposition. Built once:
+    /// asking again with other decomposition parameters is a bug, and panics rather than
+    /// hand back a body made with the first ones.
     pub fn body(
         &self,
         cache: &sim::DecompositionCache,
         params: &sim::DecompositionParams,
     ) -> Result<Arc<sim::ObjectBody>, String> {
-        self.body
-            .get_or_init(|| {
-                let (decomp, _) = cache
-                    .get_or_compute(&self.mesh.vertices, &self.mesh.faces, params)
-                    .map_err(|e| {
-                        format!("object `{}`: convex decomposition failed: {e}", self.id)
-                    })?;
-                sim::ObjectBody::new(&decomp, self.vertex_mean, self.closed_volume())
-                    .map(Arc::new)
-                    .map_err(|e| format!("object `{}`: {e}", self.id))
-            })
-            .clone()
+        let (built_with, body) = self.body.get_or_init(|| {
+            let body = cache
+                .get_or_compute(&self.mesh.vertices, &self.mesh.faces, params)
+                .map_err(|e| format!("object `{}`: convex decomposition failed: {e}", self.id))
+                .and_then(|(decomp, _)| {
+                    sim::ObjectBody::new(&decomp, self.vertex_mean, self.closed_volume())
+                        .map(Arc::new)
+                        .map_err(|e| format!("object `{}`: {e}", self.id))
+                });
+            (params.clone(), body)
+        });
+        assert_eq!(
+            built_with, params,
+            "object `{}`: one body per object, from one decomposition",
+            self.id
+        );
+        body.clone()
     }
 }
