@@ -156,6 +156,10 @@ fn the_articulated_hand_gates_deep_grasps_and_drops_hands_that_do_not_grip() {
                     sim.sim_status.as_deref().unwrap().starts_with("gated"),
                     "{sim:?}"
                 );
+                // Counted as dropped: the free flight of a 0.5 s hold, 120 steps of
+                // 1/240 s in two substeps each (semi-implicit Euler: g h^2 N (N + 1) / 2).
+                let flight = 9.8 * (1.0f64 / 480.0).powi(2) * 240.0 * 241.0 / 2.0 * 100.0;
+                assert!((f.displacement_cm.unwrap() - flight).abs() < 1e-9, "{f:?}");
             }
             "touch" | "miss" => {
                 assert!(f.max_depth_cm < 1.0);

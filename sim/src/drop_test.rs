@@ -250,9 +250,16 @@ pub(crate) fn motion(start: Pose, end: Pose, local_com: Vector) -> DropResult {
 /// steps x substeps (35 steps of 1/240 s: 10.72 cm).
 pub fn free_fall_m(params: &DropParams) -> f64 {
     let g = params.gravity.iter().map(|c| c * c).sum::<f64>().sqrt();
-    let n = f64::from(params.steps) * f64::from(params.substeps);
-    let h = params.dt / f64::from(params.substeps);
-    g * h * h * n * (n + 1.0) / 2.0
+    g * euler_fall(params.dt, params.steps, params.substeps)
+}
+
+/// The distance per unit acceleration that semi-implicit Euler moves a body from rest
+/// in `steps` steps of `dt`, each split into `substeps`: h^2 N (N + 1) / 2 with
+/// h = dt / substeps and N = steps x substeps.
+pub(crate) fn euler_fall(dt: f64, steps: u32, substeps: u32) -> f64 {
+    let n = f64::from(steps) * f64::from(substeps);
+    let h = dt / f64::from(substeps);
+    h * h * n * (n + 1.0) / 2.0
 }
 
 /// Contacts are predicted this far ahead (rapier's prediction distance, 2 mm, with room).

@@ -16,7 +16,7 @@ use rapier3d::prelude::{
 use serde::{Deserialize, Serialize};
 
 use crate::articulated::{to_vec, ArticulatedHand, JointSpec};
-use crate::drop_test::{body_pose, motion, Inertia, Mass};
+use crate::drop_test::{body_pose, euler_fall, motion, Inertia, Mass};
 use crate::{DropResult, ObjectBody, SimError};
 
 /// Everything that defines a squeeze test besides the bodies (serializable, so that
@@ -142,10 +142,10 @@ impl SqueezeParams {
     }
 
     /// How far an object that nothing holds moves in one hold: the integrator's
-    /// g dt^2 n (n + 1) / 2 over the hold's n steps (0.5 s at 1/240 s: 123.5 cm).
+    /// g h^2 N (N + 1) / 2 over the hold's N substeps of h (0.5 s at 1/240 s, two
+    /// substeps: 123.0 cm).
     pub fn free_flight_m(&self) -> f64 {
-        let n = f64::from(self.steps(self.hold_s));
-        self.gravity * self.dt * self.dt * n * (n + 1.0) / 2.0
+        self.gravity * euler_fall(self.dt, self.steps(self.hold_s), self.substeps)
     }
 
     fn steps(&self, seconds: f64) -> u32 {
@@ -430,7 +430,7 @@ impl Scene {
     fn in_free_flight(&self, params: &SqueezeParams, accel: Vector, steps_left: u32) -> bool {
         let body = &self.world.bodies[self.object];
         let c = body.center_of_mass();
-        let end = free_flight(c, body.linvel(), accel, params.dt as f32, steps_left);
+        let end = free_flight(c, body.linvel(), accel, params, steps_left);
         // The path is a parabola: its box is that of its ends and its extreme points.
         let t_total = steps_left as f32 * params.dt as f32;
         let mut lo = c.min(end);
@@ -461,7 +461,7 @@ impl Scene {
     fn fly(&self, params: &SqueezeParams, accel: Vector, steps: u32) -> Pose {
         let body = &self.world.bodies[self.object];
         let dt = params.dt as f32;
-        let com = free_flight(body.center_of_mass(), body.linvel(), accel, dt, steps);
+        let com = free_flight(body.center_of_mass(), body.linvel(), accel, params, steps);
         let turn = rapier3d::math::Rotation::from_scaled_axis(body.angvel() * (dt * steps as f32));
         let rotation = (turn * body.position().rotation).normalize();
         let local_com = body.local_center_of_mass();
@@ -477,11 +477,12 @@ fn free_axes(spec: &JointSpec) -> impl Iterator<Item = (usize, JointAxis)> {
         .take(if spec.hinge { 1 } else { 3 })
 }
 
-/// Semi-implicit Euler under a constant acceleration: after n steps of h, the position
-/// moves v n h + a h^2 n (n + 1) / 2.
-fn free_flight(x: Vector, v: Vector, a: Vector, h: f32, n: u32) -> Vector {
-    let n = n as f32;
-    x + v * (n * h) + a * (h * h * n * (n + 1.0) / 2.0)
+/// Semi-implicit Euler under a constant acceleration, as the integrator steps it: after
+/// n steps of dt, each split into substeps, the position moves v n dt + a
+/// [`euler_fall`].
+fn free_flight(x: Vector, v: Vector, a: Vector, params: &SqueezeParams, n: u32) -> Vector {
+    let fall = euler_fall(params.dt, n, params.substeps) as f32;
+    x + v * (n as f32 * params.dt as f32) + a * fall
 }
 
 /// The state a direction starts from: everything a world holds besides its workspaces.

@@ -135,7 +135,8 @@ fn jaws_that_do_not_squeeze_do_not_hold() {
 #[test]
 fn a_cube_out_of_reach_flies_the_analytic_distance() {
     // The cube 3 m above the gripper never meets it: under a force of m g for the hold
-    // it moves g dt^2 n (n + 1) / 2 along the force, exactly as the integrator would.
+    // it moves g h^2 N (N + 1) / 2 along the force over the N = n x substeps
+    // semi-implicit Euler substeps of h = dt / substeps, as the integrator would.
     let p = SqueezeParams::strict();
     let r = squeeze_test(
         &gripper(0.0, 0.2, 1.0),
@@ -146,8 +147,8 @@ fn a_cube_out_of_reach_flies_the_analytic_distance() {
         &AXES,
     )
     .unwrap();
-    let n = (p.hold_s / p.dt).round() as u32;
-    let want = free_fall(p.gravity, p.dt, n);
+    let n = (p.hold_s / p.dt).round() as u32 * p.substeps;
+    let want = free_fall(p.gravity, p.dt / f64::from(p.substeps), n);
     assert!((p.free_flight_m() - want).abs() < 1e-12);
     for (d, free) in r.directions.iter().zip(&r.free_from_s) {
         assert!(
