@@ -8,7 +8,7 @@ with ftfy and regex), wrapped as Hugging Face's CLIPTokenizer is called by G-HOP
 layers, causal attention, quick_gelu, final LayerNorm, pooled output at the first
 <|endoftext|>), on a tiny configuration whose weights are a formula that the Rust test
 computes too (`weight_values`), so no weights are stored. Writes
-ghop/tests/reference/clip_reference.json, which ghop/tests/clip.rs reads.
+ghop/tests/reference/clip_reference.json, which ghop/tests/it/clip.rs reads.
 
     python3 -m venv /tmp/clipref
     /tmp/clipref/bin/pip install numpy ftfy regex && /tmp/clipref/bin/pip install --no-deps clip-anytorch==2.6.0
@@ -68,7 +68,7 @@ def name_seed(name):
 
 
 def weight_values(name, n):
-    """The formula ghop/tests/clip.rs repeats: 0.2 sin(0.7373 k + 0.1 seed), LayerNorm
+    """The formula ghop/tests/it/clip.rs repeats: 0.2 sin(0.7373 k + 0.1 seed), LayerNorm
     weights + 1."""
     k = np.arange(n, dtype=np.float64)
     v = 0.2 * np.sin(0.7373 * k + 0.1 * name_seed(name))

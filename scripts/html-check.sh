@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Checks the HTML report in a real browser: installs Debian's chromium when it is
 # missing (needs root or sudo and Debian's package archive), then runs the ignored test
-# `tests/html_browser.rs`, which writes the demo's HTML report, loads it in headless
+# `tests/it/html_browser.rs`, which writes the demo's HTML report, loads it in headless
 # Chromium, and checks the rendered DOM and a screenshot (kept in target/html-check/).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,5 +17,5 @@ fi
 export CHROMIUM
 mkdir -p target/html-check
 export GRASPBENCH_HTML_CHECK_OUT="$PWD/target/html-check"
-cargo test --test html_browser -- --ignored --nocapture
+cargo test --test it html_browser -- --ignored --nocapture
 echo "html-check: screenshot in target/html-check/report.png"

@@ -4,7 +4,7 @@
 Token ids come from Hugging Face `tokenizers` reading the model's own tokenizer.json
 (the fast tokenizer sentence-transformers uses), the network is BERT written out here
 from model.safetensors, then mean pooling and L2 normalisation (modules.json).
-Writes ghop/tests/reference/minilm_reference.json, which tests/text_encoder.rs reads.
+Writes ghop/tests/reference/minilm_reference.json, which tests/it/text_encoder.rs reads.
 
     python3 -m venv /tmp/mlref && /tmp/mlref/bin/pip install numpy safetensors tokenizers
     /tmp/mlref/bin/python scripts/minilm-reference.py [MODEL_DIR]

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::Args;
 use harness::evaluate::EvalOptions;
-use harness::objects::ObjectSet;
 use harness::pipeline::{self, RunOptions};
+use harness::ObjectSet;
 
 use crate::progress::Bar;
 

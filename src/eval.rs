@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 use harness::evaluate::{Axis, EvalOptions};
-use harness::objects::ObjectSet;
 use harness::pipeline::{self, RunOptions};
+use harness::ObjectSet;
 
 use crate::progress::Bar;
 
@@ -18,8 +18,7 @@ pub struct EvalArgs {
     /// Grasp records, JSON Lines (graspbench.grasp/v1).
     #[arg(long)]
     grasps: PathBuf,
-    /// strict (default), grasptta, obman, ghop, halo, oakink.
-    #[arg(long, default_value = "strict")]
+    #[arg(long, default_value = harness::protocol::DEFAULT, help = harness::protocol::names_help())]
     protocol: String,
     /// Output folder: grasps.csv, grasps.jsonl, summary.json; a rerun resumes.
     #[arg(long)]

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 use harness::generate::{generate_file, GenerateOptions, Registry};
-use harness::hand::mano::Side;
-use harness::objects::ObjectSet;
+use harness::ObjectSet;
+use harness::Side;
 
 use crate::progress::Bar;
 

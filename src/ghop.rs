@@ -10,7 +10,7 @@ use ghop::diffusion::Guided;
 use ghop::nn::config::GhopConfig;
 use ghop::prior::Prior;
 use harness::grasp::{GraspReader, GraspRecord};
-use harness::objects::ObjectSet;
+use harness::ObjectSet;
 
 #[derive(Args)]
 pub struct GhopArgs {

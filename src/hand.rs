@@ -5,9 +5,9 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Result};
 use clap::{Args, Subcommand};
-use harness::hand::mano::Side;
 use harness::hand::{hand_model, poses, HandContext};
 use harness::io::write_obj;
+use harness::Side;
 
 #[derive(Args)]
 pub struct HandArgs {

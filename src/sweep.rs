@@ -179,6 +179,6 @@ fn write_if_changed(path: &Path, text: &str) -> Result<()> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
     }
-    harness::pipeline::write_atomic(path, text.as_bytes())?;
+    harness::fsutil::write_atomic(path, text.as_bytes())?;
     Ok(())
 }

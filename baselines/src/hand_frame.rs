@@ -8,14 +8,15 @@ use std::sync::OnceLock;
 use harness::error::{Error, Result};
 use harness::generate::GenerateOptions;
 use harness::grasp::{GraspRecord, HandSpec};
-use harness::hand::kinematics::{forward, Mat3, RestJoints, Rigid, N_JOINTS, N_POSE};
-use harness::hand::mano::Side;
+use harness::hand::kinematics::{forward, RestJoints, Rigid, N_JOINTS, N_POSE};
 use harness::hand::skinned::{SkinnedHand, ZONE_NAMES};
 use harness::hand::{open, poses};
+use harness::mat3::{self, Mat3};
 use harness::mesh::{add, cross, dot, norm, scale, sub, Mesh, Vec3};
 use harness::placement::{dominated_by, mean, zone_vertices, SignedDistance};
-use harness::pose::Pose;
 use harness::rng::SplitMix64;
+use harness::Pose;
+use harness::Side;
 
 /// Flexion limits of each finger's joints, base to tip (degrees; index, middle,
 /// pinky, ring, then the thumb, MANO's joint order).
@@ -224,7 +225,7 @@ impl HandConfig {
         flex: [f64; N_JOINTS - 1],
     ) -> HandConfig {
         let j0 = hand.joints[0];
-        let rc = mat_vec(&rotation, sub(hand.palm_centre, j0));
+        let rc = mat3::mul_vec(&rotation, sub(hand.palm_centre, j0));
         HandConfig {
             rotation,
             transl: sub(sub(centre, rc), j0),
@@ -292,8 +293,4 @@ pub fn record(
         meta: Some(meta),
         ..GraspRecord::generated(hand.spec(cfg, model))
     })
-}
-
-pub(crate) fn mat_vec(m: &Mat3, p: Vec3) -> Vec3 {
-    [0, 1, 2].map(|a| dot(m[a], p))
 }

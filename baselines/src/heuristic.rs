@@ -30,14 +30,15 @@
 use harness::error::{Error, Result};
 use harness::generate::{GenerateOptions, GraspGenerator, Prepared, Target};
 use harness::grasp::GraspRecord;
-use harness::hand::kinematics::{Mat3, N_JOINTS};
+use harness::hand::kinematics::N_JOINTS;
+use harness::mat3::{self, Mat3};
 use harness::mesh::{add, cross, dot, norm, scale, sub, Mesh, Vec3};
 use harness::placement::{bisect_n, mean, SignedDistance};
-use harness::pose::Pose;
+use harness::Pose;
 
 use harness::rng::SplitMix64;
 
-use crate::hand_frame::{frame, mat_vec, record, HandConfig, HandFrame, SurfaceSamples};
+use crate::hand_frame::{frame, record, HandConfig, HandFrame, SurfaceSamples};
 
 /// How far inside (m) the palm and each finger go before they stop.
 pub const CONTACT_DEPTH: f64 = 0.0015;
@@ -442,7 +443,7 @@ impl Planner {
         let wrist = add(posed.global[0].t, cfg.transl);
         let joint_pos: Vec<Vec3> = posed.global.iter().map(|r| add(r.t, cfg.transl)).collect();
         let joint_axis: Vec<Vec3> = (1..N_JOINTS)
-            .map(|j| mat_vec(&posed.global[j].r, hand.axes[j - 1]))
+            .map(|j| mat3::mul_vec(&posed.global[j].r, hand.axes[j - 1]))
             .collect();
         for (i, gv) in grads {
             let v = verts[i];
@@ -501,7 +502,7 @@ impl Planner {
             }
             let r = Pose::rotation_from_axis_angle([delta[3], delta[4], delta[5]]);
             // Rotating about the wrist keeps `transl`: MANO rotates about the root joint.
-            cfg.rotation = mat_mul(&r, &cfg.rotation);
+            cfg.rotation = mat3::mul(&r, &cfg.rotation);
             for j in 0..N_JOINTS - 1 {
                 cfg.flex[j] =
                     (cfg.flex[j] + delta[6 + j]).clamp(hand.min_flex[j], hand.max_flex[j]);
@@ -577,9 +578,9 @@ fn principal_axes(mut a: Mat3) -> [Vec3; 3] {
         j[p][q] = s;
         j[q][p] = -s;
         // a = J^T a J, v = v J
-        let jt = transpose(&j);
-        a = mat_mul(&mat_mul(&jt, &a), &j);
-        v = mat_mul(&v, &j);
+        let jt = mat3::transpose(&j);
+        a = mat3::mul(&mat3::mul(&jt, &a), &j);
+        v = mat3::mul(&v, &j);
     }
     let mut order = [0, 1, 2];
     order.sort_by(|&x, &y| a[y][y].total_cmp(&a[x][x]));
@@ -590,7 +591,7 @@ fn principal_axes(mut a: Mat3) -> [Vec3; 3] {
 }
 
 fn rotate_about(v: Vec3, axis: Vec3, angle: f64) -> Vec3 {
-    mat_vec(&Pose::rotation_from_axis_angle(scale(axis, angle)), v)
+    mat3::mul_vec(&Pose::rotation_from_axis_angle(scale(axis, angle)), v)
 }
 
 fn any_perpendicular(n: Vec3) -> Vec3 {
@@ -601,12 +602,4 @@ fn any_perpendicular(n: Vec3) -> Vec3 {
     };
     let t = cross(n, a);
     scale(t, 1.0 / norm(t))
-}
-
-fn mat_mul(a: &Mat3, b: &Mat3) -> Mat3 {
-    [0, 1, 2].map(|i| [0, 1, 2].map(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
-}
-
-fn transpose(a: &Mat3) -> Mat3 {
-    [0, 1, 2].map(|i| [0, 1, 2].map(|j| a[j][i]))
 }

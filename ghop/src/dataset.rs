@@ -12,8 +12,8 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use candle_core::{Device, Tensor};
 use harness::grasp::GraspRecord;
-use harness::objects::ObjectSet;
-use harness::pose::Pose;
+use harness::ObjectSet;
+use harness::Pose;
 
 use crate::grid::{object_sdf_tensor, Normalisation, SDF_RES};
 use crate::interaction::{self, FirstStage};

@@ -8,11 +8,11 @@ use candle_core::{DType, Device, Tensor, Var};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use harness::generate::{GenerateOptions, GraspGenerator, Prepared, Target};
 use harness::grasp::{GraspRecord, HandSpec};
-use harness::hand::mano::Side;
 use harness::mesh::Vec3;
 use harness::placement::SignedDistance;
-use harness::pose::Pose;
 use harness::rng::SplitMix64;
+use harness::Pose;
+use harness::Side;
 use harness::{Error, Result};
 
 use crate::diffusion::{seeded_noise, Denoiser, Guided, GUIDANCE};

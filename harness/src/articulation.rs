@@ -18,8 +18,9 @@
 //!   clears); the squeeze target is BODex's `q_g + (q_g - q_p)` scaled by
 //!   [`SQUEEZE_FRACTION`]: a further flexion by a share of what the opening took.
 
-use crate::hand::kinematics::{Mat3, N_JOINTS};
+use crate::hand::kinematics::N_JOINTS;
 use crate::hand::{poses, HandMesh, Skeleton};
+use crate::mat3::Mat3;
 use crate::mesh::{add, cross, dot, norm, scale, sub, Vec3};
 use crate::pose::Pose;
 
@@ -32,12 +33,13 @@ pub struct ArticulationParams {
     pub torque_scale: f64,
     /// The squeeze target is `q_g + f (q_g - q_p)`: BODex's rule is f = 1.
     pub squeeze_fraction: f64,
-    /// The fingers' middle and end joints and the thumb's end joint are hinges (as
-    /// anatomy has them) instead of MANO's ball joints.
+    /// Every finger's middle and end joints (the thumb's MCP and IP too) are hinges about
+    /// flexion, as anatomy has them, instead of MANO's ball joints; the bases stay balls.
     pub hinges: bool,
 }
 
 impl ArticulationParams {
+    /// The parameters `strict` runs with: 1 cm clearance, full torques, 0.3 squeeze, hinges.
     pub fn strict() -> Self {
         Self {
             clearance_m: CLEARANCE_M,
@@ -98,6 +100,7 @@ const OFF_AXIS_TORQUE: f64 = 0.5;
 /// The articulated hand of one grasp, and what building it had to change.
 #[derive(Clone, Debug)]
 pub struct Articulation {
+    /// The palm, then the 15 finger links in MANO's joint order, for `sim::ArticulatedHand`.
     pub links: Vec<sim::LinkSpec>,
     /// Joints whose grasp pose is outside the human range, by name: they start where the
     /// grasp puts them and are not driven farther out.

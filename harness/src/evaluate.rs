@@ -4,8 +4,9 @@
 
 use std::sync::{Arc, OnceLock};
 
+use crate::error::{Error, Result};
 use crate::geometry::parity::{Precision, TrimeshContains};
-use crate::geometry::{ParityMesh, SurfaceMesh, WindingMesh};
+use crate::geometry::{Inside, ParityMesh, SurfaceMesh, WindingMesh};
 use crate::grasp::GraspRecord;
 use crate::hand::{hand_model, HandContext, HandMesh};
 use crate::mesh::{norm, Aabb, Mesh, Vec3};
@@ -34,11 +35,14 @@ pub const STRICT_GATE_M: f64 = 0.01;
 /// A gravity direction along one axis of the grasp frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Axis {
+    /// The axis: 0 x, 1 y, 2 z.
     pub index: usize,
+    /// Points along the axis's negative direction.
     pub negative: bool,
 }
 
 impl Axis {
+    /// The six directions, in the order of `strict`'s holds: +x, -x, +y, -y, +z, -z.
     pub const ALL: [Axis; 6] = [
         Axis {
             index: 0,
@@ -66,7 +70,8 @@ impl Axis {
         },
     ];
 
-    pub fn parse(s: &str) -> Result<Axis, String> {
+    /// Reads `x`, `+x`, `-x`, ... (as `--gravity-axis` takes them).
+    pub fn parse(s: &str) -> Result<Axis> {
         let (negative, name) = match s.strip_prefix('-') {
             Some(n) => (true, n),
             None => (false, s.strip_prefix('+').unwrap_or(s)),
@@ -76,20 +81,22 @@ impl Axis {
             "y" => 1,
             "z" => 2,
             _ => {
-                return Err(format!(
+                return Err(Error::input(format!(
                     "gravity axis `{s}` is not one of x, -x, y, -y, z, -z"
-                ))
+                )))
             }
         };
         Ok(Axis { index, negative })
     }
 
+    /// The vector of length `magnitude` along this direction.
     pub fn vector(self, magnitude: f64) -> [f64; 3] {
         let mut g = [0.0; 3];
         g[self.index] = if self.negative { -magnitude } else { magnitude };
         g
     }
 
+    /// `+x`, `-y`, ...: the name results carry ([`DirectionResult::gravity`]).
     pub fn name(self) -> String {
         format!(
             "{}{}",
@@ -99,11 +106,13 @@ impl Axis {
     }
 }
 
+/// Run-wide settings of the scoring, beyond the protocol.
 #[derive(Clone, Debug)]
 pub struct EvalOptions {
     /// Legacy drop tests: gravity along this axis of the grasp frame (the camera frame
     /// of HO3D/ObMan points y down, hence +y).
     pub gravity_axis: Axis,
+    /// Run the protocol's drop test (false under `--no-sim`).
     pub simulate: bool,
     /// Replaces every record's `hand.model`.
     pub hand_model: Option<String>,
@@ -143,8 +152,11 @@ impl Default for EvalOptions {
 
 /// Scores grasps of one object set under one protocol.
 pub struct Evaluator<'a> {
+    /// The object set the grasps name their objects from.
     pub objects: &'a ObjectSet,
+    /// The protocol every grasp is scored under.
     pub protocol: &'static Protocol,
+    /// The run's settings.
     pub options: EvalOptions,
     cache: sim::DecompositionCache,
     prepared: Vec<OnceLock<Result<Arc<PreparedObject>, String>>>,
@@ -171,12 +183,12 @@ impl<'a> Evaluator<'a> {
         }
     }
 
-    fn object(&self, id: &str) -> Result<Arc<PreparedObject>, String> {
+    fn object(&self, id: &str) -> Result<Arc<PreparedObject>> {
         let i = self.objects.position(id).ok_or_else(|| {
-            format!(
+            Error::input(format!(
                 "unknown object `{id}`: it is not in the object set `{}` ({})",
                 self.objects.name, self.objects.source
-            )
+            ))
         })?;
         self.prepared[i]
             .get_or_init(|| {
@@ -194,36 +206,30 @@ impl<'a> Evaluator<'a> {
                 Ok(Arc::new(p))
             })
             .clone()
+            .map_err(Error::input)
     }
 
     /// Scores one grasp; the error is the grasp's `status`.
-    pub fn evaluate(&self, rec: &GraspRecord, ctx: &HandContext) -> Result<Figures, String> {
+    pub fn evaluate(&self, rec: &GraspRecord, ctx: &HandContext) -> Result<Figures> {
         let pose = rec.pose()?;
         let model_name = self
             .options
             .hand_model
             .as_deref()
             .unwrap_or(&rec.hand.model);
-        let hand = hand_model(model_name)
-            .and_then(|m| m.build(&rec.hand, ctx))
-            .map_err(|e| e.to_string())?;
+        let hand = hand_model(model_name).and_then(|m| m.build(&rec.hand, ctx))?;
         self.evaluate_hand(&rec.object, &pose, &hand)
     }
 
     /// Scores a hand that is already a mesh, with the object placed by `pose`.
-    pub fn evaluate_hand(
-        &self,
-        object: &str,
-        pose: &Pose,
-        hand: &HandMesh,
-    ) -> Result<Figures, String> {
+    pub fn evaluate_hand(&self, object: &str, pose: &Pose, hand: &HandMesh) -> Result<Figures> {
         let object = self.object(object)?;
-        check_hand(hand).map_err(|e| e.to_string())?;
+        check_hand(hand)?;
         score(self, &object, pose, hand)
     }
 }
 
-fn check_hand(hand: &HandMesh) -> crate::error::Result<()> {
+fn check_hand(hand: &HandMesh) -> Result<()> {
     hand.open().validate("hand mesh")?;
     // A mesh hand has one face set for both; check the closed one only when it differs.
     if hand.closed_faces != hand.open_faces {
@@ -232,12 +238,7 @@ fn check_hand(hand: &HandMesh) -> crate::error::Result<()> {
     Ok(())
 }
 
-fn score(
-    ev: &Evaluator,
-    object: &PreparedObject,
-    pose: &Pose,
-    hand: &HandMesh,
-) -> Result<Figures, String> {
+fn score(ev: &Evaluator, object: &PreparedObject, pose: &Pose, hand: &HandMesh) -> Result<Figures> {
     let p = ev.protocol;
     let local: Vec<Vec3> = hand
         .vertices
@@ -245,33 +246,7 @@ fn score(
         .map(|v| pose.apply_inverse(*v))
         .collect();
 
-    // Inside test of the hand vertices against the object. The parity test runs where
-    // the original does, on the object posed into the hand's frame (GraspTTA's in f32).
-    let posed_parity;
-    let inside: Vec<bool> = match p.inside {
-        InsideTest::Parity | InsideTest::PlainParity => {
-            let precision = match p.inside {
-                InsideTest::Parity => Precision::Torch32,
-                _ => Precision::Plain64,
-            };
-            let pm = if pose.is_identity() && precision == Precision::Torch32 {
-                object.parity()
-            } else {
-                posed_parity =
-                    ParityMesh::new(&object.mesh.map_vertices(|v| pose.apply(*v)), precision);
-                &posed_parity
-            };
-            hand.vertices.iter().map(|v| pm.contains(*v)).collect()
-        }
-        InsideTest::WindingNumber => local
-            .iter()
-            .map(|v| object.winding().contains(*v))
-            .collect(),
-        InsideTest::PseudoNormal => {
-            let oriented = object.oriented()?;
-            local.iter().map(|v| oriented.inside(*v)).collect()
-        }
-    };
+    let inside = inside_flags(p.inside, object, pose, hand, &local)?;
     let distance = local
         .iter()
         .zip(&inside)
@@ -295,51 +270,7 @@ fn score(
         .contact_tight_m
         .map(|t| contact::contact_map(&facts, t).iter().any(|c| *c));
 
-    let (volume_m3, _) = match p.volume {
-        VolumeRule::SurfaceShell {
-            pitch_m,
-            hand: faces,
-        } => {
-            let hm = pick(hand, faces);
-            // The published code asks trimesh: `hand_mesh.contains(voxel centres)`.
-            let inside = TrimeshContains::new(&hm);
-            let pts = object.shell_points(pitch_m)?;
-            shell_volume(
-                pts.iter().map(|q| pose.apply(*q)),
-                &hm.aabb(),
-                |c| inside.contains(c),
-                pitch_m,
-            )
-        }
-        VolumeRule::Filled {
-            pitch_m,
-            hand: faces,
-        } => solid_volume(object, pose, &pick(hand, faces), |a, b, region| {
-            filled_volume(a, b, region, pitch_m)
-        })?,
-        // HALO returns no volume when no hand vertex is inside the object.
-        VolumeRule::BoxGrid { .. } if d.n_inside == 0 => (0.0, 0),
-        VolumeRule::ObjectVoxels { n, hand: faces } => {
-            let hm = pick(hand, faces);
-            let (centres, voxel) = object.filled_voxels(n)?;
-            // OakInk's check_mesh_contains: ray parity against the watertight hand
-            // (libmesh's test, which has no determinant offset).
-            let pm = ParityMesh::new(&hm, Precision::Plain64);
-            let reach = hm.aabb();
-            let count = centres
-                .iter()
-                .map(|c| pose.apply(*c))
-                .filter(|c| reach.contains(c) && pm.contains(*c))
-                .count();
-            (count as f64 * voxel, count)
-        }
-        VolumeRule::BoxGrid {
-            pitch_m,
-            hand: faces,
-        } => solid_volume(object, pose, &pick(hand, faces), |a, b, region| {
-            box_grid_volume(a, b, region, pitch_m)
-        })?,
-    };
+    let (volume_m3, _) = volume(p.volume, object, pose, hand, d.n_inside)?;
 
     let sim = if ev.options.simulate && p.sim != SimRule::None {
         Some(simulate(ev, object, pose, hand, d.max_m)?)
@@ -386,6 +317,100 @@ fn nearest_vertex_distance(mesh: &Mesh, p: Vec3) -> f64 {
         .sqrt()
 }
 
+/// Which hand vertices the protocol's inside test puts inside the object. The parity
+/// test runs where the original does, on the object posed into the hand's frame
+/// (GraspTTA's in f32); the others run on the hand's vertices in the object's frame
+/// (`local`).
+fn inside_flags(
+    test: InsideTest,
+    object: &PreparedObject,
+    pose: &Pose,
+    hand: &HandMesh,
+    local: &[Vec3],
+) -> Result<Vec<bool>> {
+    let posed_parity;
+    Ok(match test {
+        InsideTest::Parity | InsideTest::PlainParity => {
+            let precision = match test {
+                InsideTest::Parity => Precision::Torch32,
+                _ => Precision::Plain64,
+            };
+            let pm = if pose.is_identity() && precision == Precision::Torch32 {
+                object.parity()
+            } else {
+                posed_parity =
+                    ParityMesh::new(&object.mesh.map_vertices(|v| pose.apply(*v)), precision);
+                &posed_parity
+            };
+            hand.vertices.iter().map(|v| pm.contains(*v)).collect()
+        }
+        InsideTest::WindingNumber => local
+            .iter()
+            .map(|v| object.winding().contains(*v))
+            .collect(),
+        InsideTest::PseudoNormal => {
+            let oriented = object.oriented()?;
+            local.iter().map(|v| oriented.contains(*v)).collect()
+        }
+    })
+}
+
+/// The protocol's intersection volume (m^3) and the count it came from (voxels or grid
+/// cells); `n_inside` is the number of hand vertices inside the object.
+fn volume(
+    rule: VolumeRule,
+    object: &PreparedObject,
+    pose: &Pose,
+    hand: &HandMesh,
+    n_inside: usize,
+) -> Result<(f64, usize)> {
+    Ok(match rule {
+        VolumeRule::SurfaceShell {
+            pitch_m,
+            hand: faces,
+        } => {
+            let hm = pick(hand, faces);
+            // The published code asks trimesh: `hand_mesh.contains(voxel centres)`.
+            let inside = TrimeshContains::new(&hm);
+            let pts = object.shell_points(pitch_m)?;
+            shell_volume(
+                pts.iter().map(|q| pose.apply(*q)),
+                &hm.aabb(),
+                |c| inside.contains(c),
+                pitch_m,
+            )
+        }
+        VolumeRule::Filled {
+            pitch_m,
+            hand: faces,
+        } => solid_volume(object, pose, &pick(hand, faces), |a, b, region| {
+            filled_volume(a, b, region, pitch_m)
+        })?,
+        // HALO returns no volume when no hand vertex is inside the object.
+        VolumeRule::BoxGrid { .. } if n_inside == 0 => (0.0, 0),
+        VolumeRule::ObjectVoxels { n, hand: faces } => {
+            let hm = pick(hand, faces);
+            let (centres, voxel) = object.filled_voxels(n)?;
+            // OakInk's check_mesh_contains: ray parity against the watertight hand
+            // (libmesh's test, which has no determinant offset).
+            let pm = ParityMesh::new(&hm, Precision::Plain64);
+            let reach = hm.aabb();
+            let count = centres
+                .iter()
+                .map(|c| pose.apply(*c))
+                .filter(|c| reach.contains(c) && pm.contains(*c))
+                .count();
+            (count as f64 * voxel, count)
+        }
+        VolumeRule::BoxGrid {
+            pitch_m,
+            hand: faces,
+        } => solid_volume(object, pose, &pick(hand, faces), |a, b, region| {
+            box_grid_volume(a, b, region, pitch_m)
+        })?,
+    })
+}
+
 /// A volume inside both the hand mesh `hm` and the object, counted by `count` over the
 /// overlap of their boxes (hand frame); 0 when the boxes do not overlap.
 fn solid_volume(
@@ -393,8 +418,8 @@ fn solid_volume(
     pose: &Pose,
     hm: &Mesh,
     count: impl Fn(&Solid, &Solid, &Aabb) -> (f64, usize),
-) -> Result<(f64, usize), String> {
-    let hs = SurfaceMesh::new(hm, "hand mesh").map_err(|e| e.to_string())?;
+) -> Result<(f64, usize)> {
+    let hs = SurfaceMesh::new(hm, "hand mesh")?;
     let hw = WindingMesh::new(hm);
     let identity = |q: Vec3| q;
     let to_object = |q: Vec3| pose.apply_inverse(q);
@@ -452,14 +477,17 @@ fn simulate(
     pose: &Pose,
     hand: &HandMesh,
     max_depth_m: f64,
-) -> Result<SimOutcome, String> {
+) -> Result<SimOutcome> {
     let p = ev.protocol;
     // Decomposed once per object in its own frame (GraspTTA runs V-HACD on the posed
     // mesh; exact hulls at resolution 64 barely depend on the pose, and a cached
     // decomposition is what makes a warm run fast).
     let body = object.body(&ev.cache, &ev.options.decomposition_for(p))?;
     match p.sim {
-        SimRule::None => Err(format!("protocol `{}` has no drop test", p.name)),
+        SimRule::None => Err(Error::input(format!(
+            "protocol `{}` has no drop test",
+            p.name
+        ))),
         SimRule::Legacy | SimRule::LegacyFromOrigin => {
             Ok(legacy_drop(ev, object, &body, pose, hand))
         }

@@ -31,6 +31,7 @@ pub struct GenerateOptions {
     pub seed: u64,
     /// `open` (default, no files) or `mano`.
     pub hand_model: String,
+    /// Which hand the generated grasps use (their `hand.side`).
     pub side: Side,
     /// Worker threads (objects x grasps run in parallel).
     pub threads: usize,
@@ -50,7 +51,9 @@ impl Default for GenerateOptions {
 
 /// One object as a generator sees it: its manifest entry and its mesh (metres).
 pub struct Target<'a> {
+    /// The object's manifest entry (id, source, ...).
     pub spec: &'a ObjectSpec,
+    /// The object's mesh, in its own frame (m).
     pub mesh: &'a Mesh,
 }
 
@@ -95,6 +98,7 @@ pub struct Registry {
 }
 
 impl Registry {
+    /// Adds a generator; panics if one of the same name is already registered.
     pub fn register(&mut self, g: Box<dyn GraspGenerator>) {
         assert!(
             self.get(g.name()).is_none(),
@@ -104,6 +108,7 @@ impl Registry {
         self.generators.push(g);
     }
 
+    /// The generator of a name, `None` when none is registered under it.
     pub fn get(&self, name: &str) -> Option<&dyn GraspGenerator> {
         self.generators
             .iter()
@@ -121,10 +126,12 @@ impl Registry {
         })
     }
 
+    /// The registered names, in registration order.
     pub fn names(&self) -> Vec<&'static str> {
         self.generators.iter().map(|g| g.name()).collect()
     }
 
+    /// The registered generators, in registration order.
     pub fn iter(&self) -> impl Iterator<Item = &dyn GraspGenerator> {
         self.generators.iter().map(|g| g.as_ref())
     }
@@ -142,6 +149,7 @@ pub fn grasp_seed(seed: u64, object: &str, index: usize) -> u64 {
 /// What [`generate_file`] did.
 #[derive(Debug, Default)]
 pub struct GenerateReport {
+    /// Grasp records appended to the file by this run.
     pub written: usize,
     /// Objects whose grasps were already in the file from an earlier run.
     pub kept_objects: usize,

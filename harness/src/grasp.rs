@@ -8,23 +8,34 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::pose::Pose;
 
+/// The `schema` value of the grasp records this build reads and writes.
 pub const GRASP_SCHEMA: &str = "graspbench.grasp/v1";
 
+/// One grasp: one line of a `graspbench.grasp/v1` JSON Lines file.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct GraspRecord {
+    /// `graspbench.grasp/v1` ([`GRASP_SCHEMA`]) or absent; other versions are refused.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub schema: Option<String>,
+    /// Grasp id, non-empty and unique in the file (a repeat fails); results are keyed by it.
     pub id: String,
+    /// Id of the object in the object set, e.g. `ycb/025_mug`.
     pub object: String,
+    /// Method that made the grasp; the summary groups by it. `unknown` when absent.
     #[serde(default = "unknown_method")]
     pub method: String,
+    /// The per-grasp seed a generator used, so the grasp can be regenerated alone.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,
+    /// The hand: a model and its parameters, or a mesh file.
     pub hand: HandSpec,
+    /// Maps object-mesh coordinates into the hand's frame; `None` is the identity.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub object_pose: Option<PoseSpec>,
+    /// The generator's ranking score (lower is better); carried into the results as is.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub score: Option<f64>,
+    /// Free-form JSON from the generator or adapter (e.g. the source file); not scored.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub meta: Option<serde_json::Value>,
 }
@@ -36,17 +47,26 @@ fn unknown_method() -> String {
 /// The hand of a grasp: a parametric model (`mano`, `open`) or a mesh file (`mesh`).
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct HandSpec {
+    /// Hand model name: `mesh`, `mano` or `open` (see [`crate::hand::hand_model`]).
     pub model: String,
+    /// `right` or `left`; `None` is `right`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub side: Option<String>,
+    /// Global orientation: 3 axis-angle values (radians); `None` is zero.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub global_orient: Option<Vec<f64>>,
+    /// 45 axis-angle values (15 joints x 3, radians), or 48 with the global orientation
+    /// first; PCA coefficients are refused. `None` is zero.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hand_pose: Option<Vec<f64>>,
+    /// Shape coefficients, up to the model's count (MANO: 10), zero-padded.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub betas: Option<Vec<f64>>,
+    /// Translation of the posed hand: 3 values in metres; `None` is zero.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub transl: Option<Vec<f64>>,
+    /// `true`: `hand_pose` is the pose itself; `false` or `None` (MANO's default): the
+    /// model's mean pose is added to it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub flat_hand_mean: Option<bool>,
     /// For `mesh`: an OBJ/PLY/STL file, relative to the grasp file's folder.
@@ -63,57 +83,77 @@ pub struct HandSpec {
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PoseSpec {
+    /// The rotation in any of its forms. At most one of this, `quat_wxyz` and `axis_angle`
+    /// may be given; none is the identity.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rotation: Option<RotationSpec>,
+    /// The rotation as a quaternion (w, x, y, z); normalised when read.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub quat_wxyz: Option<[f64; 4]>,
+    /// The rotation as its axis scaled by its angle (radians).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub axis_angle: Option<[f64; 3]>,
+    /// Translation in metres, in the hand's frame; `None` is zero.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub translation: Option<[f64; 3]>,
 }
 
+/// `object_pose.rotation`: a matrix, or an object holding `quat_wxyz` or `axis_angle`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum RotationSpec {
+    /// A 3x3 rotation matrix, row-major (each inner array is a row).
     Matrix([[f64; 3]; 3]),
-    Quat { quat_wxyz: [f64; 4] },
-    AxisAngle { axis_angle: [f64; 3] },
+    /// `{"quat_wxyz": [w, x, y, z]}`; normalised when read.
+    Quat {
+        /// The quaternion, scalar first.
+        quat_wxyz: [f64; 4],
+    },
+    /// `{"axis_angle": [x, y, z]}`.
+    AxisAngle {
+        /// The rotation axis scaled by the angle (radians).
+        axis_angle: [f64; 3],
+    },
 }
 
 impl PoseSpec {
-    pub fn resolve(&self) -> std::result::Result<Pose, String> {
+    /// The pose this spec gives, or why it is not one: a rotation given twice, a zero
+    /// quaternion, a non-finite entry, or a matrix that is not a rotation (to 1e-4).
+    pub fn resolve(&self) -> Result<Pose> {
         let given = [
             self.rotation.is_some(),
             self.quat_wxyz.is_some(),
             self.axis_angle.is_some(),
         ];
         if given.iter().filter(|g| **g).count() > 1 {
-            return Err(
-                "object_pose gives its rotation twice: use one of rotation, quat_wxyz, axis_angle"
-                    .into(),
-            );
+            return Err(Error::input(
+                "object_pose gives its rotation twice: use one of rotation, quat_wxyz, axis_angle",
+            ));
         }
         let rotation = match (self.rotation.clone(), self.quat_wxyz, self.axis_angle) {
             (Some(RotationSpec::Matrix(m)), _, _) => m,
             (Some(RotationSpec::Quat { quat_wxyz: q }), _, _) | (None, Some(q), _) => {
                 Pose::rotation_from_quat_wxyz(q)
-                    .ok_or("object_pose quat_wxyz is zero or not finite")?
+                    .ok_or_else(|| Error::input("object_pose quat_wxyz is zero or not finite"))?
             }
             (Some(RotationSpec::AxisAngle { axis_angle: a }), _, _) | (None, None, Some(a)) => {
                 if a.iter().any(|c| !c.is_finite()) {
-                    return Err("object_pose axis_angle has a NaN or infinite entry".into());
+                    return Err(Error::input(
+                        "object_pose axis_angle has a NaN or infinite entry",
+                    ));
                 }
                 Pose::rotation_from_axis_angle(a)
             }
             (None, None, None) => Pose::IDENTITY.rotation,
         };
         if let Some(defect) = Pose::rotation_defect(&rotation) {
-            return Err(format!("object_pose: {defect}"));
+            return Err(Error::input(format!("object_pose: {defect}")));
         }
         let translation = self.translation.unwrap_or([0.0; 3]);
         if translation.iter().any(|c| !c.is_finite()) {
-            return Err("object_pose translation has a NaN or infinite entry".into());
+            return Err(Error::input(
+                "object_pose translation has a NaN or infinite entry",
+            ));
         }
         Ok(Pose {
             rotation,
@@ -139,7 +179,8 @@ impl GraspRecord {
         }
     }
 
-    pub fn pose(&self) -> std::result::Result<Pose, String> {
+    /// The record's object pose, resolved and checked; the identity when it has none.
+    pub fn pose(&self) -> Result<Pose> {
         self.object_pose
             .as_ref()
             .map(PoseSpec::resolve)
@@ -166,6 +207,7 @@ pub fn check_schema(schema: &str, kind: &str) -> std::result::Result<(), String>
 pub struct GraspLine {
     /// 1-based line number.
     pub line: usize,
+    /// The parsed, checked record, or why the line is not one (the grasp then fails).
     pub record: std::result::Result<GraspRecord, String>,
 }
 
@@ -177,6 +219,7 @@ pub struct GraspReader {
 }
 
 impl GraspReader {
+    /// Opens a grasp file for reading; fails only if it cannot be opened.
     pub fn open(path: &Path) -> Result<GraspReader> {
         let f = std::fs::File::open(path)
             .map_err(|e| Error::file(path, format!("cannot open the grasp file: {e}")))?;
@@ -187,6 +230,7 @@ impl GraspReader {
         })
     }
 
+    /// The grasp file's path; `mesh` hands and `v_template`s are relative to its folder.
     pub fn path(&self) -> &Path {
         &self.path
     }

@@ -5,6 +5,7 @@ use std::collections::HashMap;
 use sha2::{Digest, Sha256};
 
 use crate::error::{Error, Result};
+use crate::fsutil::hex;
 
 /// A point or vector in metres.
 pub type Vec3 = [f64; 3];
@@ -13,18 +14,23 @@ pub type Vec3 = [f64; 3];
 /// mesh is oriented; nothing here assumes it is.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Mesh {
+    /// Vertex positions (m).
     pub vertices: Vec<Vec3>,
+    /// Triangles as indices into `vertices`.
     pub faces: Vec<[u32; 3]>,
 }
 
 /// Axis-aligned bounding box.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Aabb {
+    /// Smallest coordinate on each axis (m).
     pub min: Vec3,
+    /// Largest coordinate on each axis (m).
     pub max: Vec3,
 }
 
 impl Aabb {
+    /// The smallest box holding `points`; inverted (min +inf, max -inf) when there are none.
     pub fn of_points<'a>(points: impl IntoIterator<Item = &'a Vec3>) -> Aabb {
         let mut b = Aabb {
             min: [f64::INFINITY; 3],
@@ -50,6 +56,7 @@ impl Aabb {
         Some(b)
     }
 
+    /// The box grown by `margin` (m) on every side.
     pub fn expanded(&self, margin: f64) -> Aabb {
         Aabb {
             min: self.min.map(|v| v - margin),
@@ -57,12 +64,14 @@ impl Aabb {
         }
     }
 
+    /// Whether `p` is in the box, faces included.
     pub fn contains(&self, p: &Vec3) -> bool {
         (0..3).all(|k| p[k] >= self.min[k] && p[k] <= self.max[k])
     }
 }
 
 impl Mesh {
+    /// A mesh of these vertices and faces, unchecked (see [`Mesh::validate`]).
     pub fn new(vertices: Vec<Vec3>, faces: Vec<[u32; 3]>) -> Mesh {
         Mesh { vertices, faces }
     }
@@ -102,6 +111,7 @@ impl Mesh {
         Ok(())
     }
 
+    /// The three corners of face `f`.
     pub fn triangle(&self, f: usize) -> [Vec3; 3] {
         let [a, b, c] = self.faces[f];
         [
@@ -111,6 +121,7 @@ impl Mesh {
         ]
     }
 
+    /// The bounding box of the vertices.
     pub fn aabb(&self) -> Aabb {
         Aabb::of_points(&self.vertices)
     }
@@ -125,6 +136,7 @@ impl Mesh {
             .collect()
     }
 
+    /// Total surface area (m^2).
     pub fn area(&self) -> f64 {
         self.face_areas().iter().sum()
     }
@@ -140,6 +152,7 @@ impl Mesh {
             .sum()
     }
 
+    /// The mean of the vertices (not the volume centroid): the legacy drop's centre of mass.
     pub fn vertex_mean(&self) -> Vec3 {
         let n = self.vertices.len() as f64;
         let s = self.vertices.iter().fold([0.0; 3], |acc, v| add(acc, *v));
@@ -202,26 +215,27 @@ impl Mesh {
     }
 }
 
-pub(crate) fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
-}
-
+/// `a - b`.
 #[inline]
 pub fn sub(a: Vec3, b: Vec3) -> Vec3 {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
+/// `a + b`.
 #[inline]
 pub fn add(a: Vec3, b: Vec3) -> Vec3 {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
+/// `a` times `s`.
 #[inline]
 pub fn scale(a: Vec3, s: f64) -> Vec3 {
     [a[0] * s, a[1] * s, a[2] * s]
 }
+/// Dot product.
 #[inline]
 pub fn dot(a: Vec3, b: Vec3) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
+/// Cross product `a x b`.
 #[inline]
 pub fn cross(a: Vec3, b: Vec3) -> Vec3 {
     [
@@ -230,6 +244,7 @@ pub fn cross(a: Vec3, b: Vec3) -> Vec3 {
         a[0] * b[1] - a[1] * b[0],
     ]
 }
+/// Euclidean length.
 #[inline]
 pub fn norm(a: Vec3) -> f64 {
     dot(a, a).sqrt()

@@ -14,20 +14,27 @@ use crate::primitives;
 /// One object of a set.
 #[derive(Clone, Debug)]
 pub struct ObjectSpec {
+    /// Object id, unique in the set (e.g. `ycb/025_mug`); grasp records name it.
     pub id: String,
     /// Used for G-HOP's text prompt.
     pub category: String,
+    /// Where the mesh comes from.
     pub source: MeshSource,
     /// The exact volume of the shape the mesh approximates (m^3), when known.
     pub analytic_volume: Option<f64>,
 }
 
+/// Where an object's mesh comes from.
 #[derive(Clone, Debug)]
 pub enum MeshSource {
+    /// A mesh file (OBJ, PLY or STL), read when the object is first needed.
     File {
+        /// The file, already joined to the manifest's folder.
         path: PathBuf,
+        /// Multiplies the file's coordinates to reach metres (positive).
         scale: f64,
     },
+    /// A shape of `builtin:primitives`, made in code.
     Builtin(Builtin),
     /// Made by the caller (tests, benchmarks, generators).
     InMemory(Arc<Mesh>),
@@ -36,14 +43,20 @@ pub enum MeshSource {
 /// The shapes of `builtin:primitives`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Builtin {
+    /// A ball of radius 4 cm.
     Sphere,
+    /// A 6 x 5 x 10 cm box.
     Box,
+    /// A can: radius 3.2 cm, height 11 cm.
     Cylinder,
+    /// A ring: radius 4 cm to the tube's centre, tube radius 1.5 cm.
     Torus,
+    /// A mug: a cup of outer radius 4 cm and height 9 cm with a handle.
     Mug,
 }
 
 impl Builtin {
+    /// Every shape, in the set's order.
     pub const ALL: [Builtin; 5] = [
         Builtin::Sphere,
         Builtin::Box,
@@ -52,6 +65,7 @@ impl Builtin {
         Builtin::Mug,
     ];
 
+    /// The shape's name, the last part of its object id (`primitives/NAME`).
     pub fn name(self) -> &'static str {
         match self {
             Builtin::Sphere => "sphere",
@@ -74,6 +88,7 @@ impl Builtin {
         }
     }
 
+    /// The exact volume of the ideal shape (m^3), not of its mesh.
     pub fn analytic_volume(self) -> f64 {
         use std::f64::consts::PI;
         match self {
@@ -99,9 +114,12 @@ impl Builtin {
 /// A named list of objects, looked up by id.
 #[derive(Clone, Debug)]
 pub struct ObjectSet {
+    /// The set's name, as summaries and reports show it: the manifest's `name`, else its
+    /// file stem.
     pub name: String,
     /// What the user passed: a manifest path or `builtin:NAME`.
     pub source: String,
+    /// The objects, in the order listed.
     pub objects: Vec<ObjectSpec>,
     /// What a run's summary should say about how the set was read (e.g. a name that
     /// was not given).
@@ -152,6 +170,7 @@ impl ObjectSet {
         ObjectSet::from_manifest(Path::new(spec))
     }
 
+    /// The `builtin:primitives` set: each [`Builtin`] shape as `primitives/NAME`.
     pub fn primitives() -> ObjectSet {
         let objects = Builtin::ALL
             .iter()
@@ -180,6 +199,8 @@ impl ObjectSet {
         ObjectSet::new(name.into(), format!("in-memory:{name}"), objects).map_err(Error::input)
     }
 
+    /// Reads a manifest (`.toml` or `.json`); mesh paths are relative to its folder, and a
+    /// missing `name` is taken from the file stem (with a note).
     pub fn from_manifest(path: &Path) -> Result<ObjectSet> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| Error::file(path, format!("cannot read the object manifest: {e}")))?;
@@ -255,6 +276,7 @@ impl ObjectSet {
         })
     }
 
+    /// The object with this id; `None` if the set has none.
     pub fn get(&self, id: &str) -> Option<&ObjectSpec> {
         self.index.get(id).map(|&i| &self.objects[i])
     }
@@ -266,6 +288,7 @@ impl ObjectSet {
 }
 
 impl ObjectSpec {
+    /// Builds or reads the object's mesh, in metres.
     pub fn load(&self) -> Result<Mesh> {
         match &self.source {
             MeshSource::File { path, .. } if !path.exists() => Err(Error::file(

@@ -9,6 +9,7 @@ use parry3d::shape::TriMesh;
 
 use crate::error::{Error, Result};
 use crate::geometry::winding::WindingMesh;
+use crate::geometry::Inside;
 use crate::hand::skinned::{SkinnedHand, ZONE_NAMES};
 use crate::mesh::{Mesh, Vec3};
 

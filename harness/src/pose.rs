@@ -7,7 +7,9 @@ use crate::mesh::{add, cross, dot, norm, scale, Vec3};
 /// `p_hand = rotation * p_object + translation`; `rotation` is row-major.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Pose {
+    /// Rotation matrix R, row-major.
     pub rotation: [[f64; 3]; 3],
+    /// Translation (m), in the hand frame.
     pub translation: Vec3,
 }
 
@@ -18,15 +20,18 @@ impl Default for Pose {
 }
 
 impl Pose {
+    /// The object already in the hand frame: no rotation, no translation.
     pub const IDENTITY: Pose = Pose {
         rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
         translation: [0.0; 3],
     };
 
+    /// Whether this is exactly [`Pose::IDENTITY`].
     pub fn is_identity(&self) -> bool {
         *self == Pose::IDENTITY
     }
 
+    /// `R v`: an object-frame direction in hand coordinates.
     pub fn rotate(&self, v: Vec3) -> Vec3 {
         let r = &self.rotation;
         [dot(r[0], v), dot(r[1], v), dot(r[2], v)]
@@ -44,6 +49,7 @@ impl Pose {
         out
     }
 
+    /// Object-frame point to hand coordinates.
     pub fn apply(&self, p: Vec3) -> Vec3 {
         add(self.rotate(p), self.translation)
     }

@@ -4,22 +4,30 @@
 
 use std::sync::{Arc, OnceLock};
 
+use crate::error::{Error, Result};
 use crate::geometry::parity::Precision;
 use crate::geometry::voxel::subdivide_to_size;
-use crate::geometry::{ParityMesh, SurfaceMesh, WindingMesh};
+use crate::geometry::{ParityMesh, PseudoNormalMesh, SurfaceMesh, WindingMesh};
 use crate::mesh::{Mesh, Vec3};
 use crate::metrics::volume::{filled_voxel_centres, Solid};
 use crate::objects::ObjectSpec;
 
+/// One object of a set, loaded, validated and ready for every metric; shared by all grasps.
 pub struct PreparedObject {
+    /// The object's id in its set.
     pub id: String,
+    /// The mesh in the object's own frame (m).
     pub mesh: Mesh,
+    /// Whether the mesh is watertight ([`Mesh::is_watertight`]); a warning names it when not.
     pub watertight: bool,
+    /// Distance queries to the surface, for depth and contact.
     pub surface: SurfaceMesh,
+    /// The mean of the vertices (object frame): the legacy drop's centre of mass and the point
+    /// whose final position `oakink` reports.
     pub vertex_mean: Vec3,
     parity: OnceLock<ParityMesh>,
     winding: OnceLock<WindingMesh>,
-    oriented: OnceLock<Result<SurfaceMesh, String>>,
+    oriented: OnceLock<Result<PseudoNormalMesh, String>>,
     voxels: OnceLock<(u32, Vec<Vec3>, f64)>,
     shell: OnceLock<(f64, Result<Vec<Vec3>, String>)>,
     /// The body and the decomposition it was built from (one per object and run).
@@ -30,6 +38,7 @@ pub struct PreparedObject {
 }
 
 impl PreparedObject {
+    /// Loads and validates the object's mesh; the rest is built when first asked for.
     pub fn new(spec: &ObjectSpec) -> crate::error::Result<PreparedObject> {
         let mesh = spec.load()?;
         let what = format!("object `{}`", spec.id);
@@ -57,13 +66,14 @@ impl PreparedObject {
             .get_or_init(|| ParityMesh::new(&self.mesh, Precision::Torch32))
     }
 
+    /// The winding-number structure, for `strict`'s inside test and the filled volumes.
     pub fn winding(&self) -> &WindingMesh {
         self.winding.get_or_init(|| WindingMesh::new(&self.mesh))
     }
 
     /// The centres of the object's filled voxels on an `n`^3 binvox grid (object frame)
     /// and one voxel's volume (m^3); one `n` per object (a protocol's).
-    pub fn filled_voxels(&self, n: u32) -> Result<(&[Vec3], f64), String> {
+    pub fn filled_voxels(&self, n: u32) -> Result<(&[Vec3], f64)> {
         let (m, centres, volume) = self.voxels.get_or_init(|| {
             let identity = |q: Vec3| q;
             let solid = Solid {
@@ -76,27 +86,27 @@ impl PreparedObject {
             (n, c, v)
         });
         if *m != n {
-            return Err(format!(
+            return Err(Error::input(format!(
                 "object `{}`: voxels at {m}^3 already made, {n}^3 asked",
                 self.id
-            ));
+            )));
         }
         Ok((centres, *volume))
     }
 
     /// The surface with pseudo-normals, for the pseudo-normal inside test.
-    pub fn oriented(&self) -> Result<&SurfaceMesh, String> {
+    pub fn oriented(&self) -> Result<&PseudoNormalMesh> {
         self.oriented
             .get_or_init(|| {
-                SurfaceMesh::oriented(&self.mesh, &format!("object `{}`", self.id))
+                PseudoNormalMesh::new(&self.mesh, &format!("object `{}`", self.id))
                     .map_err(|e| e.to_string())
             })
             .as_ref()
-            .map_err(Clone::clone)
+            .map_err(|e| Error::input(e.clone()))
     }
 
     /// The surface subdivided to edges <= pitch / 2 (object frame).
-    pub fn shell_points(&self, pitch: f64) -> Result<&[Vec3], String> {
+    pub fn shell_points(&self, pitch: f64) -> Result<&[Vec3]> {
         let (p, pts) = self.shell.get_or_init(|| {
             (
                 pitch,
@@ -105,7 +115,7 @@ impl PreparedObject {
             )
         });
         assert_eq!(*p, pitch, "one surface pitch per run");
-        pts.as_deref().map_err(Clone::clone)
+        pts.as_deref().map_err(|e| Error::input(e.clone()))
     }
 
     /// The enclosed volume when the mesh is watertight and outward-facing (m^3).
@@ -121,7 +131,7 @@ impl PreparedObject {
         &self,
         cache: &sim::DecompositionCache,
         params: &sim::DecompositionParams,
-    ) -> Result<Arc<sim::ObjectBody>, String> {
+    ) -> Result<Arc<sim::ObjectBody>> {
         let (built_with, body) = self.body.get_or_init(|| {
             let body = cache
                 .get_or_compute(&self.mesh.vertices, &self.mesh.faces, params)
@@ -138,6 +148,6 @@ impl PreparedObject {
             "object `{}`: one body per object, from one decomposition",
             self.id
         );
-        body.clone()
+        body.clone().map_err(Error::input)
     }
 }

@@ -210,15 +210,23 @@ pub fn mug(segments: u32) -> Mesh {
 
 /// The mug's dimensions (m), for its analytic volume.
 pub struct MugDims {
+    /// Cup's outer radius.
     pub outer_radius: f64,
+    /// Cavity's radius (the wall is the difference).
     pub inner_radius: f64,
+    /// Cup's height, from the z = 0 plane.
     pub height: f64,
+    /// Floor thickness under the cavity.
     pub floor: f64,
+    /// Radius of the handle's centre circle.
     pub handle_radius: f64,
+    /// Radius of the handle's tube.
     pub handle_tube: f64,
+    /// Gap between the handle's end discs and the cup's wall, keeping the two solids disjoint.
     pub handle_gap: f64,
 }
 
+/// The dimensions [`mug`] is built with.
 pub const MUG: MugDims = MugDims {
     outer_radius: 0.04,
     inner_radius: 0.036,

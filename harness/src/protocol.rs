@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 
+/// How a protocol decides that a point is inside a mesh.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum InsideTest {
@@ -21,6 +22,7 @@ pub enum InsideTest {
     PseudoNormal,
 }
 
+/// Which of the hand's face sets a volume rule or the drop test uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum HandFaces {
@@ -33,19 +35,40 @@ pub enum HandFaces {
     Sealed,
 }
 
+/// How a protocol counts the hand-object intersection volume.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(tag = "method", rename_all = "snake_case")]
 pub enum VolumeRule {
     /// Object surface voxels (subdivide to pitch/2, round to the grid) inside the hand.
-    SurfaceShell { pitch_m: f64, hand: HandFaces },
+    SurfaceShell {
+        /// Voxel side (m): 5 mm in `grasptta` and `obman`.
+        pitch_m: f64,
+        /// The hand faces that the voxel centres are tested against.
+        hand: HandFaces,
+    },
     /// Every grid point inside both meshes.
-    Filled { pitch_m: f64, hand: HandFaces },
+    Filled {
+        /// Grid spacing (m): 1 mm in `strict`, centres at (i + 1/2) pitch in the hand frame.
+        pitch_m: f64,
+        /// The hand faces that bound the hand's solid.
+        hand: HandFaces,
+    },
     /// HALO's grid over the overlap of the two boxes, padded by one step, only when a
     /// hand vertex is inside the object.
-    BoxGrid { pitch_m: f64, hand: HandFaces },
+    BoxGrid {
+        /// Grid spacing (m): 1 mm in `halo` (HALO's own default is 5 mm).
+        pitch_m: f64,
+        /// The hand faces that bound the hand's solid.
+        hand: HandFaces,
+    },
     /// OakInk's: the centres of the object's filled voxels on an `n`^3 cube over its
     /// box (binvox), counted inside the hand.
-    ObjectVoxels { n: u32, hand: HandFaces },
+    ObjectVoxels {
+        /// Voxels along the cube's side: 128 in `oakink`.
+        n: u32,
+        /// The hand faces that the voxel centres are tested against (by ray parity).
+        hand: HandFaces,
+    },
 }
 
 /// What an inside hand vertex's depth is measured to.
@@ -58,12 +81,14 @@ pub enum DepthRule {
     NearestVertex,
 }
 
+/// Which simulation a protocol runs to see whether the grasp holds the object.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SimRule {
     /// GraspTTA/ObMan `run_simulation`: 35 steps, 1 kg, one gravity axis.
     Legacy,
-    /// 1 s under each of the six axis directions, density 500 kg/m^3.
+    /// `strict`: the articulated hand squeezes, then holds against m g in six directions;
+    /// a mesh hand instead has the object dropped for 1 s along each of the six axes.
     Strict,
     /// The published code runs no drop test.
     None,
@@ -72,17 +97,23 @@ pub enum SimRule {
     LegacyFromOrigin,
 }
 
+/// One named evaluation: the fixed parameters that every figure of a run depends on.
 #[derive(Clone, Debug, Serialize)]
 pub struct Protocol {
+    /// What results carry and `--protocol` takes: `strict`, `grasptta`, `obman`, ...
     pub name: &'static str,
     /// Bumped whenever the protocol's numbers change for the same input; results of
     /// different versions are never merged, resumed or compared. History: the
     /// protocols page of the docs.
     pub version: u32,
+    /// One line of prose on what the protocol follows; `regress` ignores it when it compares
+    /// definitions.
     pub summary: &'static str,
     /// Inside test for hand vertices against the object and for volume points.
     pub inside: InsideTest,
+    /// What an inside vertex's depth is measured to.
     pub depth: DepthRule,
+    /// How the intersection volume is counted.
     pub volume: VolumeRule,
     /// A hand vertex is in contact when inside the object or this close (m).
     pub contact_m: f64,
@@ -90,6 +121,7 @@ pub struct Protocol {
     pub contact_tight_m: Option<f64>,
     /// Faces of the hand that the drop test collides with.
     pub sim_hand: HandFaces,
+    /// The simulation run when `--no-sim` is not given.
     pub sim: SimRule,
     /// Most vertices a convex hull of the object keeps: 64 reproduces the legacy code's
     /// V-HACD (`maxNumVerticesPerCH`); `strict` keeps parry's exact hulls.
@@ -172,6 +204,22 @@ pub const PROTOCOLS: &[Protocol] = &[
     },
 ];
 
+/// The protocol `eval` runs when none is named.
+pub const DEFAULT: &str = "strict";
+
+/// The protocols by name for a CLI's help: "strict (default), grasptta, ...".
+pub fn names_help() -> String {
+    let names: Vec<String> = PROTOCOLS
+        .iter()
+        .map(|p| match p.name {
+            DEFAULT => format!("{DEFAULT} (default)"),
+            name => name.to_string(),
+        })
+        .collect();
+    names.join(", ")
+}
+
+/// The protocol called `name`; an input error listing the known ones otherwise.
 pub fn by_name(name: &str) -> Result<&'static Protocol> {
     if let Some(p) = PROTOCOLS.iter().find(|p| p.name == name) {
         return Ok(p);

@@ -3,7 +3,7 @@
 //! numbers from it, so a seed means the same stream on every machine, thread count and
 //! crate version.
 
-use crate::hand::kinematics::Mat3;
+use crate::mat3::Mat3;
 use crate::mesh::{dot, scale, Vec3};
 use crate::pose::Pose;
 
@@ -18,6 +18,7 @@ impl SplitMix64 {
         SplitMix64(seed ^ 0x9E37_79B9_7F4A_7C15)
     }
 
+    /// The next 64 bits of the stream.
     pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;

@@ -9,19 +9,28 @@ use serde::{Deserialize, Serialize};
 use crate::results::{GraspResult, SimOutcome};
 use crate::rng::SplitMix64;
 
+/// The `schema` of `summary.json`.
 pub const SUMMARY_SCHEMA: &str = "graspbench.summary/v1";
-/// Bootstrap resamples and seed: part of the definition of the interval.
+/// Bootstrap resamples; with the seed, part of the definition of the interval.
 pub const BOOTSTRAP_RESAMPLES: usize = 1000;
+/// Seed of the bootstrap's [`SplitMix64`] stream (ASCII "graspben").
 pub const BOOTSTRAP_SEED: u64 = 0x6772_6173_7062_656e;
 
+/// One figure aggregated over one method's grasps, in the figure's unit.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Stats {
+    /// Mean over the grasps that have the figure; `None` when none has it. For the diversity
+    /// figures, the set's single value (`None` with fewer than 20 grasps with keypoints).
     pub mean: Option<f64>,
     /// Sample standard deviation (n - 1); 0 for a single value.
     pub std: Option<f64>,
+    /// Median (the mean of the middle two for an even count); `None` when no grasp has it.
     pub median: Option<f64>,
+    /// Smallest value; `None` when no grasp has it.
     pub min: Option<f64>,
+    /// Largest value; `None` when no grasp has it.
     pub max: Option<f64>,
+    /// Grasps that have the figure.
     pub n: usize,
     /// Grasps whose figure could not be computed (bad input, failed simulation).
     pub n_failed: usize,
@@ -29,45 +38,12 @@ pub struct Stats {
     pub ci95: Option<[f64; 2]>,
 }
 
-/// Reads one figure of a result, `None` when the grasp has none.
-pub type FigureReader = fn(&GraspResult) -> Option<f64>;
-
-/// The figures a summary aggregates, with how to read each from a result.
-pub const FIGURES: &[(&str, FigureReader)] = &[
-    ("max_depth_cm", |r| {
-        r.figures.as_ref().map(|f| f.max_depth_cm)
-    }),
-    ("mean_depth_cm", |r| {
-        r.figures.as_ref().map(|f| f.mean_depth_cm)
-    }),
-    ("volume_cm3", |r| r.figures.as_ref().map(|f| f.volume_cm3)),
-    ("contact", |r| {
-        r.figures.as_ref().map(|f| f.contact as u8 as f64)
-    }),
-    ("contact_2mm", |r| {
-        r.figures
-            .as_ref()
-            .and_then(|f| f.contact_2mm)
-            .map(|c| c as u8 as f64)
-    }),
-    ("contact_area_frac", |r| {
-        r.figures.as_ref().map(|f| f.contact_area_frac)
-    }),
-    ("displacement_cm", |r| {
-        r.figures.as_ref().and_then(|f| f.displacement_cm)
-    }),
-    ("sim_success", |r| {
-        r.figures
-            .as_ref()
-            .and_then(|f| f.sim.as_ref())
-            .and_then(|s| s.success)
-            .map(|b| b as u8 as f64)
-    }),
-];
-
+/// One method's entry in `summary.json`: counts and the figures' [`Stats`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MethodSummary {
+    /// Result lines of the method, scored or not.
     pub n_grasps: usize,
+    /// Grasps that could not be scored (`status` other than `ok`).
     pub n_failed: usize,
     /// Grasps whose drop test failed (scored 10 cm under legacy rules).
     pub n_sim_failed: usize,
@@ -75,6 +51,7 @@ pub struct MethodSummary {
     /// drop instead of the articulated hand's squeeze.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub n_static_sim: usize,
+    /// Stats by figure key (`max_depth_cm`, ..., `entropy`, `cluster_size_cm`).
     pub figures: BTreeMap<String, Stats>,
 }
 
@@ -93,14 +70,16 @@ pub fn summarize(results: &[GraspResult]) -> BTreeMap<String, MethodSummary> {
         .into_iter()
         .map(|(m, rs)| {
             let mut figures = BTreeMap::new();
-            for (name, get) in FIGURES {
-                let values: Vec<f64> = rs.iter().filter_map(|r| get(r)).collect();
-                if values.is_empty() && rs.iter().any(|r| r.is_ok()) && figure_absent(name, &rs) {
+            for (figure, read, _, absent) in crate::figures::per_grasp() {
+                let values: Vec<f64> = rs.iter().filter_map(|r| read(r)).collect();
+                // Not part of the run (e.g. the drop test under --no-sim): left out.
+                let scored = || rs.iter().filter_map(|r| r.figures.as_ref());
+                if values.is_empty() && rs.iter().any(|r| r.is_ok()) && scored().all(absent) {
                     continue;
                 }
                 let mut s = stats(&values);
                 s.n_failed = rs.len() - values.len();
-                figures.insert(name.to_string(), s);
+                figures.insert(figure.key.to_string(), s);
             }
             diversity(&rs, &mut figures);
             let count_sims = |what: &dyn Fn(&SimOutcome) -> bool| {
@@ -158,16 +137,8 @@ fn diversity(rs: &[&GraspResult], figures: &mut BTreeMap<String, Stats>) {
     }
 }
 
-/// True when no successful grasp could have had this figure (not part of the run).
-fn figure_absent(name: &str, rs: &[&GraspResult]) -> bool {
-    let ok = rs.iter().filter_map(|r| r.figures.as_ref());
-    match name {
-        "contact_2mm" => ok.clone().all(|f| f.contact_2mm.is_none()),
-        "displacement_cm" | "sim_success" => ok.clone().all(|f| f.sim.is_none()),
-        _ => false,
-    }
-}
-
+/// Mean, std, median, min, max, n and the bootstrap interval of `values` (`n_failed` is 0;
+/// the caller sets it); every statistic `None` when `values` is empty.
 pub fn stats(values: &[f64]) -> Stats {
     let n = values.len();
     if n == 0 {

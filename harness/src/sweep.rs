@@ -19,13 +19,14 @@ use sha2::{Digest, Sha256};
 
 use crate::error::{Error, Result};
 use crate::evaluate::{Axis, EvalOptions};
-use crate::mesh::hex;
+use crate::fsutil::{hex, sha256_file};
 use crate::objects::{MeshSource, ObjectSet};
 use crate::pipeline::{self, Progress, RunOptions, RunReport, RunSummary, Shard, SUMMARY_FILE};
 use crate::protocol::{self, Protocol};
 
 /// The record each cell folder keeps of its inputs.
 pub const CELL_FILE: &str = "cell.json";
+/// `cell.json`'s `schema` value.
 pub const CELL_SCHEMA: &str = "graspbench.sweep-cell/v1";
 /// Written at the top of the results tree by an unsharded sweep.
 pub const LEADERBOARD_FILE: &str = "leaderboard.md";
@@ -35,45 +36,64 @@ pub const DEFAULT_OUT: &str = "sweep-results";
 /// Where a value stands in the config file, for messages: `file:line: `key`: ...`.
 #[derive(Clone, Debug)]
 pub struct Origin {
+    /// 1-based line in the config file.
     pub line: usize,
+    /// The key's path, e.g. `methods[1].grasps`.
     pub key: String,
 }
 
+/// One `[[methods]]` table: a method and the grasp file that holds its grasps.
 #[derive(Clone, Debug)]
 pub struct MethodSpec {
+    /// The method's name: its folder in the results tree and its leaderboard row.
     pub name: String,
     /// The grasp file, resolved against the config file's folder.
     pub grasps: PathBuf,
+    /// Where `grasps` is in the config, for a message when the file cannot be read.
     pub origin: Origin,
 }
 
+/// One `[[objects]]` table: an object set and the protocols and seeds it is run under.
 #[derive(Clone, Debug)]
 pub struct ObjectsSpec {
+    /// The set's name: its folder in the results tree.
     pub name: String,
     /// `builtin:NAME`, or a manifest path resolved against the config file's folder.
     pub source: String,
+    /// Its own `protocols`, else the top-level ones; never empty, no repeats.
     pub protocols: Vec<&'static Protocol>,
+    /// Its own `seeds`, else the top-level ones, else `[0]`; no repeats.
     pub seeds: Vec<u64>,
+    /// Where `source` is in the config, for a message when the set cannot be read.
     pub origin: Origin,
 }
 
 /// A parsed and checked sweep config.
 #[derive(Clone, Debug)]
 pub struct SweepConfig {
+    /// The config file: messages name it, and its paths are relative to its folder.
     pub path: PathBuf,
     /// The results tree named by the config (or [`DEFAULT_OUT`]), resolved.
     pub out: PathBuf,
+    /// The methods, in config order, with distinct names.
     pub methods: Vec<MethodSpec>,
+    /// The object sets, in config order, with distinct names.
     pub objects: Vec<ObjectsSpec>,
+    /// `[eval]`: the options every cell is scored with (`mano_dir` defaults to
+    /// `$GRASPBENCH_MANO_DIR`).
     pub eval: EvalOptions,
 }
 
 /// One cell: indices into the config's methods and object sets.
 #[derive(Clone, Copy, Debug)]
 pub struct Cell {
+    /// Index into [`SweepConfig::methods`].
     pub method: usize,
+    /// Index into [`SweepConfig::objects`].
     pub objects: usize,
+    /// The protocol it is scored under.
     pub protocol: &'static Protocol,
+    /// The seed (recorded only, for now: grasp files are fixed inputs).
     pub seed: u64,
 }
 
@@ -123,6 +143,236 @@ fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].matches('\n').count() + 1
 }
 
+/// A sweep config's text being read: errors name its file, line and key; relative
+/// paths are resolved from its folder.
+struct ConfigText<'a> {
+    path: &'a Path,
+    text: &'a str,
+    base: PathBuf,
+}
+
+type Spanned<T> = toml::Spanned<T>;
+
+impl ConfigText<'_> {
+    /// An error at a span of the text, naming its key.
+    fn at(&self, span: Range<usize>, key: &str, message: String) -> Error {
+        Error::line(
+            self.path,
+            line_of(self.text, span.start),
+            format!("`{key}`: {message}"),
+        )
+    }
+
+    /// TOML's own error, at its line and naming the offending text when it is short.
+    fn toml_error(&self, e: &toml::de::Error) -> Error {
+        let message = e.message().trim().to_string();
+        match e.span() {
+            Some(span) => {
+                let key = self.text[span.clone()].trim();
+                let key = if key.is_empty() || key.contains('\n') || key.len() > 60 {
+                    String::new()
+                } else {
+                    format!("`{key}`: ")
+                };
+                Error::line(
+                    self.path,
+                    line_of(self.text, span.start),
+                    format!("{key}{message}"),
+                )
+            }
+            None => Error::file(self.path, message),
+        }
+    }
+
+    /// A path from the config, relative to its folder.
+    fn resolve(&self, p: &str) -> PathBuf {
+        if p.is_empty() {
+            self.base.clone()
+        } else {
+            self.base.join(p)
+        }
+    }
+
+    fn protocols(
+        &self,
+        list: &Spanned<Vec<Spanned<String>>>,
+        key: &str,
+    ) -> Result<Vec<&'static Protocol>> {
+        if list.get_ref().is_empty() {
+            return Err(self.at(list.span(), key, "lists no protocol".into()));
+        }
+        let mut out: Vec<&'static Protocol> = vec![];
+        for (i, p) in list.get_ref().iter().enumerate() {
+            let key = format!("{key}[{i}]");
+            let proto = protocol::by_name(p.get_ref())
+                .map_err(|e| self.at(p.span(), &key, e.to_string()))?;
+            if out.iter().any(|q| q.name == proto.name) {
+                return Err(self.at(
+                    p.span(),
+                    &key,
+                    format!("protocol `{}` is listed twice", proto.name),
+                ));
+            }
+            out.push(proto);
+        }
+        Ok(out)
+    }
+
+    fn seeds(&self, list: &Spanned<Vec<Spanned<u64>>>, key: &str) -> Result<Vec<u64>> {
+        if list.get_ref().is_empty() {
+            return Err(self.at(
+                list.span(),
+                key,
+                "lists no seed (leave `seeds` out for seed 0)".into(),
+            ));
+        }
+        let mut out = vec![];
+        for (i, s) in list.get_ref().iter().enumerate() {
+            if out.contains(s.get_ref()) {
+                return Err(self.at(
+                    s.span(),
+                    &format!("{key}[{i}]"),
+                    format!("seed {} is listed twice", s.get_ref()),
+                ));
+            }
+            out.push(*s.get_ref());
+        }
+        Ok(out)
+    }
+
+    fn methods(&self, raw_methods: &[Spanned<RawMethod>]) -> Result<Vec<MethodSpec>> {
+        if raw_methods.is_empty() {
+            return Err(Error::file(
+                self.path,
+                "`methods`: no `[[methods]]` table (each names a grasp file)",
+            ));
+        }
+        let mut methods: Vec<MethodSpec> = vec![];
+        for (i, m) in raw_methods.iter().enumerate() {
+            let m = m.get_ref();
+            let key = format!("methods[{i}].name");
+            check_name(m.name.get_ref()).map_err(|e| self.at(m.name.span(), &key, e))?;
+            if methods.iter().any(|o| &o.name == m.name.get_ref()) {
+                return Err(self.at(
+                    m.name.span(),
+                    &key,
+                    format!("method `{}` is listed twice", m.name.get_ref()),
+                ));
+            }
+            if m.grasps.get_ref().is_empty() {
+                return Err(self.at(
+                    m.grasps.span(),
+                    &format!("methods[{i}].grasps"),
+                    "empty path".into(),
+                ));
+            }
+            methods.push(MethodSpec {
+                name: m.name.get_ref().clone(),
+                grasps: self.resolve(m.grasps.get_ref()),
+                origin: Origin {
+                    line: line_of(self.text, m.grasps.span().start),
+                    key: format!("methods[{i}].grasps"),
+                },
+            });
+        }
+        Ok(methods)
+    }
+
+    fn objects(
+        &self,
+        raw_objects: &[Spanned<RawObjects>],
+        default_protocols: Option<Vec<&'static Protocol>>,
+        default_seeds: Option<Vec<u64>>,
+    ) -> Result<Vec<ObjectsSpec>> {
+        if raw_objects.is_empty() {
+            return Err(Error::file(
+                self.path,
+                "`objects`: no `[[objects]]` table (each names an object set)",
+            ));
+        }
+        let mut objects: Vec<ObjectsSpec> = vec![];
+        for (i, o) in raw_objects.iter().enumerate() {
+            let span = o.span();
+            let o = o.get_ref();
+            let key = format!("objects[{i}].name");
+            check_name(o.name.get_ref()).map_err(|e| self.at(o.name.span(), &key, e))?;
+            if objects.iter().any(|p| &p.name == o.name.get_ref()) {
+                return Err(self.at(
+                    o.name.span(),
+                    &key,
+                    format!("object set `{}` is listed twice", o.name.get_ref()),
+                ));
+            }
+            let source = o.source.get_ref();
+            let source = if source.starts_with("builtin:") {
+                // Checked here: a built-in name cannot get better by waiting.
+                ObjectSet::open(source).map_err(|e| {
+                    self.at(
+                        o.source.span(),
+                        &format!("objects[{i}].source"),
+                        e.to_string(),
+                    )
+                })?;
+                source.clone()
+            } else if source.is_empty() {
+                return Err(self.at(
+                    o.source.span(),
+                    &format!("objects[{i}].source"),
+                    "empty path".into(),
+                ));
+            } else {
+                self.resolve(source).display().to_string()
+            };
+            let protocols = match &o.protocols {
+                Some(l) => self.protocols(l, &format!("objects[{i}].protocols"))?,
+                None => default_protocols.clone().ok_or_else(|| {
+                    self.at(
+                        span.clone(),
+                        &format!("objects[{i}]"),
+                        "no `protocols`, here or at the top of the file".into(),
+                    )
+                })?,
+            };
+            let seeds = match &o.seeds {
+                Some(l) => self.seeds(l, &format!("objects[{i}].seeds"))?,
+                None => default_seeds.clone().unwrap_or_else(|| vec![0]),
+            };
+            objects.push(ObjectsSpec {
+                name: o.name.get_ref().clone(),
+                source,
+                protocols,
+                seeds,
+                origin: Origin {
+                    line: line_of(self.text, o.source.span().start),
+                    key: format!("objects[{i}].source"),
+                },
+            });
+        }
+        Ok(objects)
+    }
+
+    fn eval(&self, raw_eval: &RawEval) -> Result<EvalOptions> {
+        let mut eval = EvalOptions {
+            simulate: !raw_eval.no_sim.unwrap_or(false),
+            ..EvalOptions::default()
+        };
+        if let Some(g) = &raw_eval.gravity_axis {
+            eval.gravity_axis = Axis::parse(g.get_ref())
+                .map_err(|e| self.at(g.span(), "eval.gravity_axis", e.to_string()))?;
+        }
+        if let Some(h) = &raw_eval.hand_model {
+            crate::hand::hand_model(h.get_ref())
+                .map_err(|e| self.at(h.span(), "eval.hand_model", e.to_string()))?;
+            eval.hand_model = Some(h.get_ref().clone());
+        }
+        eval.mano_dir = match &raw_eval.mano_dir {
+            Some(d) => Some(self.resolve(d.get_ref())),
+            None => std::env::var_os("GRASPBENCH_MANO_DIR").map(PathBuf::from),
+        };
+        Ok(eval)
+    }
+}
+
 /// Names become folder names: letters, digits, `.`, `_`, `-`, not starting with `.`.
 fn check_name(name: &str) -> std::result::Result<(), String> {
     let ok = !name.is_empty()
@@ -144,217 +394,31 @@ impl SweepConfig {
     pub fn load(path: &Path) -> Result<SweepConfig> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| Error::file(path, format!("cannot read the sweep config: {e}")))?;
-        let at = |span: Range<usize>, key: &str, message: String| {
-            Error::line(
-                path,
-                line_of(&text, span.start),
-                format!("`{key}`: {message}"),
-            )
+        let c = ConfigText {
+            path,
+            text: &text,
+            base: path.parent().unwrap_or(Path::new("")).to_path_buf(),
         };
-        let raw: RawConfig = toml::from_str(&text).map_err(|e| {
-            let message = e.message().trim().to_string();
-            match e.span() {
-                Some(span) => {
-                    let key = text[span.clone()].trim();
-                    let key = if key.is_empty() || key.contains('\n') || key.len() > 60 {
-                        String::new()
-                    } else {
-                        format!("`{key}`: ")
-                    };
-                    Error::line(path, line_of(&text, span.start), format!("{key}{message}"))
-                }
-                None => Error::file(path, message),
-            }
-        })?;
-        let base = path.parent().unwrap_or(Path::new("")).to_path_buf();
-        let resolve = |p: &str| -> PathBuf {
-            if p.is_empty() {
-                base.clone()
-            } else {
-                base.join(p)
-            }
-        };
-
-        let protocols_of = |list: &toml::Spanned<Vec<toml::Spanned<String>>>,
-                            key: &str|
-         -> Result<Vec<&'static Protocol>> {
-            if list.get_ref().is_empty() {
-                return Err(at(list.span(), key, "lists no protocol".into()));
-            }
-            let mut out: Vec<&'static Protocol> = vec![];
-            for (i, p) in list.get_ref().iter().enumerate() {
-                let key = format!("{key}[{i}]");
-                let proto = protocol::by_name(p.get_ref())
-                    .map_err(|e| at(p.span(), &key, e.to_string()))?;
-                if out.iter().any(|q| q.name == proto.name) {
-                    return Err(at(
-                        p.span(),
-                        &key,
-                        format!("protocol `{}` is listed twice", proto.name),
-                    ));
-                }
-                out.push(proto);
-            }
-            Ok(out)
-        };
-        let seeds_of =
-            |list: &toml::Spanned<Vec<toml::Spanned<u64>>>, key: &str| -> Result<Vec<u64>> {
-                if list.get_ref().is_empty() {
-                    return Err(at(
-                        list.span(),
-                        key,
-                        "lists no seed (leave `seeds` out for seed 0)".into(),
-                    ));
-                }
-                let mut out = vec![];
-                for (i, s) in list.get_ref().iter().enumerate() {
-                    if out.contains(s.get_ref()) {
-                        return Err(at(
-                            s.span(),
-                            &format!("{key}[{i}]"),
-                            format!("seed {} is listed twice", s.get_ref()),
-                        ));
-                    }
-                    out.push(*s.get_ref());
-                }
-                Ok(out)
-            };
-
+        let raw: RawConfig = toml::from_str(&text).map_err(|e| c.toml_error(&e))?;
         let default_protocols = raw
             .protocols
             .as_ref()
-            .map(|l| protocols_of(l, "protocols"))
+            .map(|l| c.protocols(l, "protocols"))
             .transpose()?;
         let default_seeds = raw
             .seeds
             .as_ref()
-            .map(|l| seeds_of(l, "seeds"))
+            .map(|l| c.seeds(l, "seeds"))
             .transpose()?;
-
-        if raw.methods.is_empty() {
-            return Err(Error::file(
-                path,
-                "`methods`: no `[[methods]]` table (each names a grasp file)",
-            ));
-        }
-        let mut methods: Vec<MethodSpec> = vec![];
-        for (i, m) in raw.methods.iter().enumerate() {
-            let m = m.get_ref();
-            let key = format!("methods[{i}].name");
-            check_name(m.name.get_ref()).map_err(|e| at(m.name.span(), &key, e))?;
-            if methods.iter().any(|o| &o.name == m.name.get_ref()) {
-                return Err(at(
-                    m.name.span(),
-                    &key,
-                    format!("method `{}` is listed twice", m.name.get_ref()),
-                ));
-            }
-            if m.grasps.get_ref().is_empty() {
-                return Err(at(
-                    m.grasps.span(),
-                    &format!("methods[{i}].grasps"),
-                    "empty path".into(),
-                ));
-            }
-            methods.push(MethodSpec {
-                name: m.name.get_ref().clone(),
-                grasps: resolve(m.grasps.get_ref()),
-                origin: Origin {
-                    line: line_of(&text, m.grasps.span().start),
-                    key: format!("methods[{i}].grasps"),
-                },
-            });
-        }
-
-        if raw.objects.is_empty() {
-            return Err(Error::file(
-                path,
-                "`objects`: no `[[objects]]` table (each names an object set)",
-            ));
-        }
-        let mut objects: Vec<ObjectsSpec> = vec![];
-        for (i, o) in raw.objects.iter().enumerate() {
-            let span = o.span();
-            let o = o.get_ref();
-            let key = format!("objects[{i}].name");
-            check_name(o.name.get_ref()).map_err(|e| at(o.name.span(), &key, e))?;
-            if objects.iter().any(|p| &p.name == o.name.get_ref()) {
-                return Err(at(
-                    o.name.span(),
-                    &key,
-                    format!("object set `{}` is listed twice", o.name.get_ref()),
-                ));
-            }
-            let source = o.source.get_ref();
-            let source = if source.starts_with("builtin:") {
-                // Checked here: a built-in name cannot get better by waiting.
-                ObjectSet::open(source).map_err(|e| {
-                    at(
-                        o.source.span(),
-                        &format!("objects[{i}].source"),
-                        e.to_string(),
-                    )
-                })?;
-                source.clone()
-            } else if source.is_empty() {
-                return Err(at(
-                    o.source.span(),
-                    &format!("objects[{i}].source"),
-                    "empty path".into(),
-                ));
-            } else {
-                resolve(source).display().to_string()
-            };
-            let protocols = match &o.protocols {
-                Some(l) => protocols_of(l, &format!("objects[{i}].protocols"))?,
-                None => default_protocols.clone().ok_or_else(|| {
-                    at(
-                        span.clone(),
-                        &format!("objects[{i}]"),
-                        "no `protocols`, here or at the top of the file".into(),
-                    )
-                })?,
-            };
-            let seeds = match &o.seeds {
-                Some(l) => seeds_of(l, &format!("objects[{i}].seeds"))?,
-                None => default_seeds.clone().unwrap_or_else(|| vec![0]),
-            };
-            objects.push(ObjectsSpec {
-                name: o.name.get_ref().clone(),
-                source,
-                protocols,
-                seeds,
-                origin: Origin {
-                    line: line_of(&text, o.source.span().start),
-                    key: format!("objects[{i}].source"),
-                },
-            });
-        }
-
-        let mut eval = EvalOptions {
-            simulate: !raw.eval.no_sim.unwrap_or(false),
-            ..EvalOptions::default()
-        };
-        if let Some(g) = &raw.eval.gravity_axis {
-            eval.gravity_axis =
-                Axis::parse(g.get_ref()).map_err(|e| at(g.span(), "eval.gravity_axis", e))?;
-        }
-        if let Some(h) = &raw.eval.hand_model {
-            crate::hand::hand_model(h.get_ref())
-                .map_err(|e| at(h.span(), "eval.hand_model", e.to_string()))?;
-            eval.hand_model = Some(h.get_ref().clone());
-        }
-        eval.mano_dir = match &raw.eval.mano_dir {
-            Some(d) => Some(resolve(d.get_ref())),
-            None => std::env::var_os("GRASPBENCH_MANO_DIR").map(PathBuf::from),
-        };
-
+        let methods = c.methods(&raw.methods)?;
+        let objects = c.objects(&raw.objects, default_protocols, default_seeds)?;
+        let eval = c.eval(&raw.eval)?;
         let out = match &raw.out {
             Some(o) if o.get_ref().is_empty() => {
-                return Err(at(o.span(), "out", "empty path".into()))
+                return Err(c.at(o.span(), "out", "empty path".into()))
             }
-            Some(o) => resolve(o.get_ref()),
-            None => resolve(DEFAULT_OUT),
+            Some(o) => c.resolve(o.get_ref()),
+            None => c.resolve(DEFAULT_OUT),
         };
         Ok(SweepConfig {
             path: path.to_path_buf(),
@@ -433,17 +497,26 @@ fn parse_shard_folder(name: &str) -> Option<Shard> {
 /// What a cell's result depends on; `cell.json`'s `hash` is the SHA-256 of its JSON.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CellInputs {
+    /// The graspbench version.
     pub version: String,
+    /// SHA-256 (hex) of the grasp file's bytes.
     pub grasps_sha256: String,
+    /// `{"builtin": "builtin:NAME"}`, or `{"manifest_sha256", "meshes"}` with each object's
+    /// id, scale and mesh SHA-256 (`null` for a missing mesh).
     pub objects: serde_json::Value,
+    /// The protocol's name.
     pub protocol: String,
+    /// The evaluation options: `simulate`, `gravity_axis`, `hand_model`, `mano_dir` and
+    /// the protocol's `decomposition`.
     pub eval: serde_json::Value,
+    /// The cell's seed.
     pub seed: u64,
     /// `K/N` for one share of the grasps.
     pub shard: Option<String>,
 }
 
 impl CellInputs {
+    /// SHA-256 (hex) of these inputs' compact JSON: `cell.json`'s `hash`.
     pub fn hash(&self) -> String {
         hex(&Sha256::digest(
             serde_json::to_vec(self).expect("inputs serialise"),
@@ -454,14 +527,21 @@ impl CellInputs {
 /// `cell.json`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct CellRecord {
+    /// `graspbench.sweep-cell/v1` ([`CELL_SCHEMA`]).
     pub schema: String,
+    /// The method's name.
     pub method: String,
+    /// The object set's name.
     pub objects: String,
+    /// The protocol's name.
     pub protocol: String,
+    /// The cell's seed.
     pub seed: u64,
+    /// [`CellInputs::hash`] of `inputs`; the cell is redone when it changes.
     pub hash: String,
     /// False while the cell is being scored: a rerun with the same hash resumes it.
     pub complete: bool,
+    /// The inputs the hash was taken of, so that a change can be traced.
     pub inputs: CellInputs,
 }
 
@@ -477,6 +557,7 @@ pub enum CellOutcome {
 }
 
 impl CellOutcome {
+    /// The cell's summary, whichever way it was obtained.
     pub fn summary(&self) -> &RunSummary {
         match self {
             CellOutcome::UpToDate(s) => s,
@@ -487,24 +568,10 @@ impl CellOutcome {
 
 /// A sweep in progress: the config, and its inputs hashed once each.
 pub struct Sweep {
+    /// The checked config.
     pub config: SweepConfig,
     grasps: Vec<OnceCell<std::result::Result<String, String>>>,
     objects: Vec<OnceCell<std::result::Result<(ObjectSet, serde_json::Value), String>>>,
-}
-
-fn sha256_file(path: &Path) -> std::io::Result<String> {
-    use std::io::Read;
-    let mut f = std::fs::File::open(path)?;
-    let mut h = Sha256::new();
-    let mut buf = vec![0u8; 1 << 16];
-    loop {
-        let n = f.read(&mut buf)?;
-        if n == 0 {
-            break;
-        }
-        h.update(&buf[..n]);
-    }
-    Ok(hex(&h.finalize()))
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
@@ -519,6 +586,7 @@ pub fn read_summary(dir: &Path) -> Result<RunSummary> {
 }
 
 impl Sweep {
+    /// Starts a sweep; nothing is read or hashed until a cell needs it.
     pub fn new(config: SweepConfig) -> Sweep {
         Sweep {
             grasps: config.methods.iter().map(|_| OnceCell::new()).collect(),
@@ -701,7 +769,7 @@ impl Sweep {
 }
 
 fn write_record(path: &Path, record: &CellRecord) -> Result<()> {
-    pipeline::write_atomic(
+    crate::fsutil::write_atomic(
         path,
         &serde_json::to_vec_pretty(record).expect("record serialises"),
     )

@@ -6,7 +6,7 @@ use std::fmt::Write;
 
 use anyhow::Result;
 
-use crate::export::{mean_text, object_set, tables_of, Table};
+use crate::export::{mean_text, tables_of, Table};
 use crate::load::Results;
 use crate::plot;
 
@@ -72,7 +72,7 @@ pub fn report(results: &[Results]) -> Result<String> {
             h,
             "<h3><code>{}</code> · {} · protocol <code>{}</code></h3>",
             esc(&r.dir.display().to_string()),
-            esc(object_set(s)),
+            esc(s.inputs.object_set()),
             esc(r.protocol())
         );
         let _ = writeln!(
@@ -86,7 +86,10 @@ pub fn report(results: &[Results]) -> Result<String> {
         for (name, value) in [
             ("protocol", &s.protocol),
             ("simulation", &s.simulation),
-            ("inputs", &s.inputs),
+            (
+                "inputs",
+                &serde_json::to_value(&s.inputs).expect("inputs serialise"),
+            ),
             ("bootstrap", &s.bootstrap),
         ] {
             let _ = writeln!(
@@ -187,7 +190,7 @@ fn contact_maps(r: &Results) -> Result<String> {
             &format!(
                 "contact probability of {} on the open hand ({})",
                 method,
-                object_set(&r.summary)
+                r.summary.inputs.object_set()
             ),
         ));
     }

@@ -1,7 +1,6 @@
 //! Turning results into tables and pictures. Reads result files only, never recomputes
 //! a metric.
 
-pub mod columns;
 pub mod export;
 pub mod hand_view;
 pub mod html;
@@ -15,5 +14,5 @@ use harness::pipeline::RunSummary;
 /// The Markdown table of one run, as `eval` and `demo` print it.
 pub fn markdown_summary(s: &RunSummary) -> String {
     use export::Exporter;
-    export::Markdown.export(&export::tables(&[(export::object_set(s), s)]))
+    export::Markdown.export(&export::tables(&[(s.inputs.object_set(), s)]))
 }

@@ -91,15 +91,9 @@ pub fn load(path: &Path) -> Result<Results> {
     })
 }
 
-/// A figure of one grasp by column key, `None` when the grasp has none.
+/// A figure of one grasp by key, `None` when the grasp has none.
 pub fn figure(r: &GraspResult, key: &str) -> Option<f64> {
-    if key == "score" {
-        return r.score;
-    }
-    harness::summary::FIGURES
-        .iter()
-        .find(|(k, _)| *k == key)
-        .and_then(|(_, get)| get(r))
+    harness::figures::by_key(key).and_then(|f| f.read(r))
 }
 
 /// G-HOP Tab. 3's ranking rows: a copy of `r` where every method whose scored grasps
@@ -109,7 +103,7 @@ pub fn figure(r: &GraspResult, key: &str) -> Option<f64> {
 /// recomputed over the new methods' grasps as for any method.
 pub fn with_rank_split(r: &Results, key: &str, fraction: f64) -> Result<Results> {
     let col =
-        crate::columns::column(key).with_context(|| format!("--rank-by {key}: not a column"))?;
+        harness::figures::by_key(key).with_context(|| format!("--rank-by {key}: not a column"))?;
     if !(fraction > 0.0 && fraction <= 0.5) {
         bail!("--rank-fraction {fraction}: give a fraction in (0, 0.5]");
     }
@@ -126,7 +120,7 @@ pub fn with_rank_split(r: &Results, key: &str, fraction: f64) -> Result<Results>
             continue;
         }
         ranked.sort_by(|a, b| a.1.total_cmp(&b.1).then_with(|| a.0.id.cmp(&b.0.id)));
-        if col.better == crate::columns::Better::Higher {
+        if col.better == harness::figures::Better::Higher {
             ranked.reverse();
         }
         let k = ((fraction * ranked.len() as f64).ceil() as usize).max(1);

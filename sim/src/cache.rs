@@ -41,10 +41,23 @@ impl DecompositionCache {
     /// The cache under `$GRASPBENCH_CACHE`, else `$HOME/.cache/graspbench`, in its
     /// `decomp/` folder; disabled when neither variable is set.
     pub fn from_env() -> Self {
-        let non_empty = |name| std::env::var_os(name).filter(|v| !v.is_empty());
-        let root = non_empty("GRASPBENCH_CACHE")
+        Self::from_vars(
+            std::env::var_os("GRASPBENCH_CACHE").as_deref(),
+            std::env::var_os("HOME").as_deref(),
+        )
+    }
+
+    /// [`from_env`](Self::from_env)'s rule on given values of `GRASPBENCH_CACHE` and
+    /// `HOME` (an empty value counts as unset), so that it is tested without touching
+    /// the process's environment.
+    pub fn from_vars(cache: Option<&std::ffi::OsStr>, home: Option<&std::ffi::OsStr>) -> Self {
+        let root = cache
+            .filter(|v| !v.is_empty())
             .map(PathBuf::from)
-            .or_else(|| non_empty("HOME").map(|home| Path::new(&home).join(".cache/graspbench")));
+            .or_else(|| {
+                home.filter(|v| !v.is_empty())
+                    .map(|home| Path::new(home).join(".cache/graspbench"))
+            });
         match root {
             Some(root) => Self::at(root),
             None => Self::disabled(),

@@ -119,7 +119,7 @@ impl DropParams {
 
     /// graspbench's `strict` drop: 1 s (240 steps of 1/240 s), density 500 kg/m^3, the
     /// legacy friction and restitution, 50 solver iterations. On 90 random finger-tip
-    /// grasps (`tests/solver_iterations.rs`) 50 iterations give the held / dropped outcome
+    /// grasps (`tests/it/solver_iterations.rs`) 50 iterations give the held / dropped outcome
     /// of 150 in 86 cases, as 300 do (the rest are borderline grasps that any solver change
     /// flips), 10 in 81, and 50 take 60% of the time of 150.
     pub fn strict(gravity: [f64; 3]) -> Self {

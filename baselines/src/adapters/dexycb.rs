@@ -46,9 +46,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use harness::grasp::{GraspRecord, HandSpec, PoseSpec, RotationSpec, GRASP_SCHEMA};
-use harness::hand::mano::Side;
 use harness::hand::skinned::SkinnedHand;
-use harness::pose::Pose;
+use harness::Pose;
+use harness::Side;
 use harness::{Error, Result};
 use serde_json::json;
 use yaml_rust2::{Yaml, YamlLoader};
@@ -426,7 +426,10 @@ fn sequence(
                 ..HandSpec::default()
             },
             object_pose: Some(PoseSpec {
-                rotation: Some(RotationSpec::Matrix(mano::matmul(&to_tag.rotation, &q))),
+                rotation: Some(RotationSpec::Matrix(harness::mat3::mul(
+                    &to_tag.rotation,
+                    &q,
+                ))),
                 translation: Some(to_tag.apply([o[4], o[5], o[6]])),
                 ..PoseSpec::default()
             }),

@@ -56,9 +56,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use harness::grasp::{GraspRecord, HandSpec, PoseSpec, RotationSpec, GRASP_SCHEMA};
-use harness::hand::mano::Side;
 use harness::hand::skinned::SkinnedHand;
-use harness::pose::Pose;
+use harness::Pose;
+use harness::Side;
 use harness::{Error, Result};
 use serde_json::{json, Value};
 
@@ -296,7 +296,7 @@ fn grasp(
         &f,
         [0.0; 3],
     );
-    let rotation = mano::matmul(&f, &rot);
+    let rotation = harness::mat3::mul(&f, &rot);
     let translation = std::array::from_fn(|i| f[i][i] * trans[i]);
     Ok(GraspRecord {
         schema: Some(GRASP_SCHEMA.into()),

@@ -8,10 +8,10 @@ use std::path::Path;
 use std::sync::Arc;
 
 use harness::hand::kinematics::{pose_rig, N_POSE};
-use harness::hand::mano::Side;
 use harness::hand::skinned::SkinnedHand;
 use harness::mesh::Vec3;
-use harness::pose::Pose;
+use harness::Pose;
+use harness::Side;
 use harness::{Error, Result};
 
 /// The MANO model of `side` from `$GRASPBENCH_MANO_DIR`; `purpose` says in the error why
@@ -73,7 +73,7 @@ pub fn move_hand(
         rotation: *rotation,
         translation,
     };
-    let r = matmul(rotation, &Pose::rotation_from_axis_angle(global_orient));
+    let r = harness::mat3::mul(rotation, &Pose::rotation_from_axis_angle(global_orient));
     let p = moved.apply([
         root[0] + transl[0],
         root[1] + transl[1],
@@ -83,8 +83,4 @@ pub fn move_hand(
         Pose::axis_angle_from_rotation(&r),
         std::array::from_fn(|i| p[i] - root[i]),
     )
-}
-
-pub fn matmul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
 }

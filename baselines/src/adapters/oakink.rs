@@ -55,11 +55,11 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use harness::grasp::{GraspRecord, HandSpec, PoseSpec, GRASP_SCHEMA};
-use harness::hand::mano::Side;
 use harness::hand::skinned::SkinnedHand;
 use harness::io::mesh_io::load_mesh;
 use harness::io::pickle::{self, PyValue};
 use harness::mesh::Vec3;
+use harness::Side;
 use harness::{Error, Result};
 use serde_json::{json, Map, Value};
 

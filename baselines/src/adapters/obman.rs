@@ -30,12 +30,12 @@ use std::path::{Path, PathBuf};
 
 use harness::grasp::{GraspRecord, HandSpec, PoseSpec, RotationSpec, GRASP_SCHEMA};
 use harness::io::pickle::{self, PyValue};
-use harness::pose::Pose;
+use harness::Pose;
 use harness::Result;
 use serde_json::json;
 
 use super::ho3d::{frame_id, meta_files, numbers, text};
-use super::mano::{matmul, move_hand};
+use super::mano::move_hand;
 use super::{Adapter, ImportOptions, Imported, ImportedObject};
 
 /// MANO right hand, betas 0: rest position of the root joint, metres
@@ -144,7 +144,7 @@ impl ObMan {
         if let Some(defect) = Pose::rotation_defect(&ra) {
             return Err(format!("key `affine_transform` / obj_scale: {defect}"));
         }
-        let m = matmul(&CAM, &ra);
+        let m = harness::mat3::mul(&CAM, &ra);
         let u = Pose {
             rotation: CAM,
             translation: [0.0; 3],

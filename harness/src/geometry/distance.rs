@@ -4,43 +4,23 @@
 
 use parry3d::math::Vector;
 use parry3d::query::PointQuery;
-use parry3d::shape::{TriMesh, TriMeshFlags};
+use parry3d::shape::TriMesh;
 
 use crate::error::{Error, Result};
 use crate::mesh::{Mesh, Vec3};
 
+/// A triangle surface for distance queries.
 pub struct SurfaceMesh {
     tri: TriMesh,
 }
 
 impl SurfaceMesh {
+    /// Builds parry's tree over `mesh`; `what` names the mesh in the error when that fails.
     pub fn new(mesh: &Mesh, what: &str) -> Result<SurfaceMesh> {
         let vertices = mesh.vertices.iter().map(|v| to_parry(*v)).collect();
         let tri = TriMesh::new(vertices, mesh.faces.clone())
             .map_err(|e| Error::mesh(what, format!("cannot build its search tree: {e}")))?;
         Ok(SurfaceMesh { tri })
-    }
-
-    /// With pseudo-normals (parry's ORIENTED flag), for [`SurfaceMesh::inside`]: the
-    /// mesh must be manifold and consistently oriented.
-    pub fn oriented(mesh: &Mesh, what: &str) -> Result<SurfaceMesh> {
-        let vertices = mesh.vertices.iter().map(|v| to_parry(*v)).collect();
-        let tri = TriMesh::with_flags(vertices, mesh.faces.clone(), TriMeshFlags::ORIENTED)
-            .map_err(|e| {
-                Error::mesh(
-                    what,
-                    format!(
-                        "has no pseudo-normals (not manifold or not consistently oriented?): {e}"
-                    ),
-                )
-            })?;
-        Ok(SurfaceMesh { tri })
-    }
-
-    /// Inside by the sign of the closest feature's pseudo-normal (libigl's default
-    /// signed distance); meaningful on a mesh built with [`SurfaceMesh::oriented`].
-    pub fn inside(&self, p: Vec3) -> bool {
-        self.tri.project_local_point(to_parry(p), false).is_inside
     }
 
     /// Distance from `p` to the closest point of the surface (m).
@@ -60,6 +40,6 @@ impl SurfaceMesh {
     }
 }
 
-fn to_parry(v: Vec3) -> Vector {
+pub(super) fn to_parry(v: Vec3) -> Vector {
     Vector::new(v[0] as f32, v[1] as f32, v[2] as f32)
 }

@@ -28,6 +28,7 @@
 
 use std::ops::{Add, Div, Mul, Sub};
 
+use super::Inside;
 use crate::mesh::{cross, dot, Mesh, Vec3};
 
 /// GraspTTA's ray direction, as written in its code (not quite unit length).
@@ -187,6 +188,7 @@ pub struct ParityMesh {
 }
 
 impl ParityMesh {
+    /// Rays along [`RAY_DIRECTION`], the published code's.
     pub fn new(mesh: &Mesh, precision: Precision) -> ParityMesh {
         Self::along(mesh, precision, RAY_DIRECTION)
     }
@@ -338,10 +340,6 @@ impl ParityMesh {
         }
     }
 
-    pub fn contains(&self, p: Vec3) -> bool {
-        self.hits(p) % 2 == 1
-    }
-
     /// Hits by testing every triangle (the reference the grid must reproduce).
     pub fn hits_brute_force(&self, p: Vec3) -> usize {
         let all = |n: usize| (0..n as u32).collect::<Vec<u32>>();
@@ -349,6 +347,13 @@ impl ParityMesh {
             Tris::F32(t) => count(t, &all(t.len()), p, self.direction),
             Tris::F64(t) => count(t, &all(t.len()), p, self.direction),
         }
+    }
+}
+
+impl Inside for ParityMesh {
+    /// An odd number of triangles hit by the ray from `p`.
+    fn contains(&self, p: Vec3) -> bool {
+        self.hits(p) % 2 == 1
     }
 }
 
@@ -397,6 +402,7 @@ pub struct TrimeshContains<'a> {
 }
 
 impl<'a> TrimeshContains<'a> {
+    /// trimesh's test on `mesh`, with its bounds taken from the vertices its faces use.
     pub fn new(mesh: &'a Mesh) -> TrimeshContains<'a> {
         // trimesh's bounds are those of the vertices the faces use.
         let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
@@ -415,8 +421,15 @@ impl<'a> TrimeshContains<'a> {
             hi,
         }
     }
+}
 
-    pub fn contains(&self, p: Vec3) -> bool {
+/// The projected box (in the `b1`, `b2` plane) of every ray origin that can hit `tri`:
+/// the triangle with its edges from v0 scaled by 1 / k, k = det / (det + offset), the
+/// factor the offset puts on u and v, padded by 1% of its size plus 1 um for rounding
+/// (f32 barycentrics err by well under that).
+
+impl<'a> Inside for TrimeshContains<'a> {
+    fn contains(&self, p: Vec3) -> bool {
         if !(0..3).all(|k| p[k] > self.lo[k] && p[k] < self.hi[k]) {
             return false;
         }
@@ -435,10 +448,6 @@ impl<'a> TrimeshContains<'a> {
     }
 }
 
-/// The projected box (in the `b1`, `b2` plane) of every ray origin that can hit `tri`:
-/// the triangle with its edges from v0 scaled by 1 / k, k = det / (det + offset), the
-/// factor the offset puts on u and v, padded by 1% of its size plus 1 um for rounding
-/// (f32 barycentrics err by well under that).
 fn hit_box<T: Real>(tri: &Tri<T>, det: f64, offset: f64, b1: Vec3, b2: Vec3) -> [f64; 4]
 where
     f64: From<T>,

@@ -8,6 +8,7 @@
 //! within `AMBIGUOUS` of the threshold is decided by the exact sum, so the inside
 //! test itself is exact.
 
+use super::Inside;
 use crate::mesh::{add, cross, dot, norm, scale, sub, Mesh, Vec3};
 
 const LEAF: usize = 8;
@@ -37,12 +38,14 @@ impl Node {
     };
 }
 
+/// A mesh prepared for winding-number queries: its triangles in a bounding-volume tree.
 pub struct WindingMesh {
     tris: Vec<[Vec3; 3]>,
     nodes: Vec<Node>,
 }
 
 impl WindingMesh {
+    /// Builds the tree over `mesh`'s triangles (copied; the mesh is not kept).
     pub fn new(mesh: &Mesh) -> WindingMesh {
         let mut tris: Vec<[Vec3; 3]> = (0..mesh.faces.len()).map(|f| mesh.triangle(f)).collect();
         let mut nodes = Vec::with_capacity(2 * tris.len() / LEAF + 1);
@@ -81,15 +84,6 @@ impl WindingMesh {
             }
         }
         w
-    }
-
-    /// Winding number >= 0.5, exact near the threshold.
-    pub fn contains(&self, p: Vec3) -> bool {
-        let w = self.winding_number(p);
-        if (w - 0.5).abs() < AMBIGUOUS {
-            return self.winding_number_exact(p) >= 0.5;
-        }
-        w >= 0.5
     }
 }
 
@@ -158,6 +152,17 @@ fn solid_angle(t: &[Vec3; 3], p: Vec3) -> f64 {
     let num = dot(a, cross(b, c));
     let den = la * lb * lc + dot(a, b) * lc + dot(b, c) * la + dot(c, a) * lb;
     2.0 * num.atan2(den)
+}
+
+impl Inside for WindingMesh {
+    /// Winding number >= 0.5, exact near the threshold.
+    fn contains(&self, p: Vec3) -> bool {
+        let w = self.winding_number(p);
+        if (w - 0.5).abs() < AMBIGUOUS {
+            return self.winding_number_exact(p) >= 0.5;
+        }
+        w >= 0.5
+    }
 }
 
 #[cfg(test)]

@@ -3,6 +3,7 @@
 //! vertices, transforms chained along the kinematic tree, vertices skinned with the
 //! rest pose removed, then `transl` added. Pure functions over plain arrays, in f64.
 
+use crate::mat3::{self, Mat3};
 use crate::mesh::Vec3;
 use crate::pose::Pose;
 
@@ -13,24 +14,25 @@ pub const N_POSE: usize = 3 * N_JOINTS;
 /// Pose-corrective features: the 9 entries of (R - I) for each non-root joint.
 pub const N_POSE_FEATURES: usize = 9 * (N_JOINTS - 1);
 
-pub type Mat3 = [[f64; 3]; 3];
-
 /// A rigid transform `x -> r x + t`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Rigid {
+    /// Rotation.
     pub r: Mat3,
+    /// Translation (m).
     pub t: Vec3,
 }
 
 impl Rigid {
+    /// `r p + t`.
     pub fn apply(&self, p: Vec3) -> Vec3 {
-        let q = mat_vec(&self.r, p);
+        let q = mat3::mul_vec(&self.r, p);
         [q[0] + self.t[0], q[1] + self.t[1], q[2] + self.t[2]]
     }
 
     fn then(&self, child: &Rigid) -> Rigid {
         Rigid {
-            r: mat_mul(&self.r, &child.r),
+            r: mat3::mul(&self.r, &child.r),
             t: self.apply(child.t),
         }
     }
@@ -39,9 +41,11 @@ impl Rigid {
 /// The arrays of a MANO-layout model that posing needs.
 #[derive(Clone, Debug)]
 pub struct Rig {
+    /// The rest mesh's vertices (m), before shape blend shapes.
     pub v_template: Vec<Vec3>,
     /// (V, 3, K) row-major: K shape components.
     pub shapedirs: Vec<f64>,
+    /// K, the number of shape components in `shapedirs`; 0 for a hand with one shape.
     pub n_betas: usize,
     /// (V, 3, 135) row-major, or empty for a model without pose correctives.
     pub posedirs: Vec<f64>,
@@ -59,13 +63,16 @@ pub struct Rig {
 pub enum RestJoints {
     /// (16, V) row-major, dense.
     Regressed(Vec<f64>),
+    /// Fixed rest joints (m), whatever the betas (the open hand).
     Fixed(Box<[Vec3; N_JOINTS]>),
 }
 
 /// A posed hand: vertices and the 16 joint positions, both with `transl` added.
 #[derive(Clone, Debug)]
 pub struct Posed {
+    /// Skinned vertices (m).
     pub vertices: Vec<Vec3>,
+    /// The 16 posed joints (m), in MANO's joint order.
     pub joints: Vec<Vec3>,
     /// Each joint's global rotation.
     pub rotations: Vec<Mat3>,
@@ -202,7 +209,7 @@ pub fn skin(vertices: &[Vec3], weights: &[f64], global: &[Rigid], joints: &[Vec3
         .iter()
         .zip(joints)
         .map(|(g, p)| {
-            let rp = mat_vec(&g.r, *p);
+            let rp = mat3::mul_vec(&g.r, *p);
             Rigid {
                 r: g.r,
                 t: [g.t[0] - rp[0], g.t[1] - rp[1], g.t[2] - rp[2]],
@@ -262,12 +269,4 @@ pub fn pose_rig_on(
         rotations: global.iter().map(|g| g.r).collect(),
         rest_joints: joints,
     }
-}
-
-fn mat_vec(m: &Mat3, p: Vec3) -> Vec3 {
-    [0, 1, 2].map(|a| m[a][0] * p[0] + m[a][1] * p[1] + m[a][2] * p[2])
-}
-
-fn mat_mul(a: &Mat3, b: &Mat3) -> Mat3 {
-    [0, 1, 2].map(|i| [0, 1, 2].map(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
 }

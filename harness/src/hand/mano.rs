@@ -43,13 +43,14 @@ pub(super) const PARENTS: [Option<usize>; N_JOINTS] = [
     Some(14),
 ];
 
-/// Faces that close the right hand's wrist (`wrist_cap_faces_right`).
 /// The right hand's wrist boundary loop as HALO's evaluation code seals it (its `seal`:
 /// a centre vertex and a fan), for the `halo` protocol.
 pub const HALO_SEAL_RING: [u32; 16] = [
     108, 79, 78, 121, 214, 215, 279, 239, 234, 92, 38, 122, 118, 117, 119, 120,
 ];
 
+/// Faces that close the right hand's wrist (`wrist_cap_faces_right`): what the closed
+/// faces add to MANO's 1538.
 pub const WRIST_CAP_RIGHT: [[u32; 3]; 14] = [
     [92, 38, 122],
     [234, 92, 122],
@@ -70,6 +71,7 @@ pub const WRIST_CAP_RIGHT: [[u32; 3]; 14] = [
 /// Fingertip vertices (thumb, index, middle, ring, pinky) as manopth takes them; it
 /// uses 445 for the left hand's middle tip.
 pub const TIPS_RIGHT: [usize; 5] = [745, 317, 444, 556, 673];
+/// The left hand's fingertip vertices, same order.
 pub const TIPS_LEFT: [usize; 5] = [745, 317, 445, 556, 673];
 
 /// ObMan's six contact zones (`contact_zones`): palm, index, middle, ring, pinky, thumb.
@@ -106,13 +108,17 @@ fn zone_labels() -> Arc<[u8]> {
     labels.into()
 }
 
+/// Which hand: MANO's right or left model (the open hand's left is its right mirrored in x).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Side {
+    /// The right hand (`hand.side` absent or `right`).
     Right,
+    /// The left hand (`hand.side = "left"`).
     Left,
 }
 
 impl Side {
+    /// Reads a record's `hand.side`; absent means right.
     pub fn parse(side: Option<&str>) -> Result<Side> {
         match side.unwrap_or("right") {
             "right" => Ok(Side::Right),
@@ -123,6 +129,7 @@ impl Side {
         }
     }
 
+    /// The MANO file's name without its extension (`MANO_RIGHT`, `MANO_LEFT`).
     pub fn file_stem(self) -> &'static str {
         match self {
             Side::Right => "MANO_RIGHT",

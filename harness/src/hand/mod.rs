@@ -24,6 +24,7 @@ use skinned::SkinnedHand;
 /// A posed hand in the grasp's frame.
 #[derive(Clone, Debug)]
 pub struct HandMesh {
+    /// Posed vertices (m, grasp frame), shared by every face set.
     pub vertices: Vec<Vec3>,
     /// The faces as published (MANO: open at the wrist).
     pub open_faces: Vec<[u32; 3]>,
@@ -46,13 +47,14 @@ pub struct HandMesh {
 /// articulated body: joints, their rotations and pose, and which bone each vertex follows.
 #[derive(Clone, Debug)]
 pub struct Skeleton {
+    /// Each joint's parent in MANO's layout; `None` for the wrist (the root).
     pub parents: [Option<usize>; kinematics::N_JOINTS],
     /// Rest joints (shaped, unposed, without `transl`).
     pub rest_joints: [Vec3; kinematics::N_JOINTS],
     /// Posed joints (grasp frame).
     pub joints: [Vec3; kinematics::N_JOINTS],
     /// Each joint's global rotation.
-    pub rotations: [kinematics::Mat3; kinematics::N_JOINTS],
+    pub rotations: [crate::mat3::Mat3; kinematics::N_JOINTS],
     /// The 48 axis-angle values the hand was posed with (mean pose included).
     pub pose: [f64; kinematics::N_POSE],
     /// Per vertex, the joint with the largest skinning weight.
@@ -76,10 +78,12 @@ impl HandMesh {
         }
     }
 
+    /// The hand with its open faces, as published.
     pub fn open(&self) -> Mesh {
         Mesh::new(self.vertices.clone(), self.open_faces.clone())
     }
 
+    /// The hand with its closed (watertight) faces.
     pub fn closed(&self) -> Mesh {
         Mesh::new(self.vertices.clone(), self.closed_faces.clone())
     }
@@ -127,6 +131,7 @@ pub struct HandContext {
 type ModelSlot = OnceLock<std::result::Result<Arc<SkinnedHand>, String>>;
 
 impl HandContext {
+    /// A context for grasps read from `grasp_dir`, with MANO models looked for in `mano_dir`.
     pub fn new(grasp_dir: PathBuf, mano_dir: Option<PathBuf>) -> HandContext {
         HandContext {
             grasp_dir,
@@ -174,8 +179,11 @@ impl HandContext {
     }
 }
 
+/// A kind of hand a record can name in `hand.model`; [`hand_model`] picks one by name.
 pub trait HandModel: Send + Sync {
+    /// The `hand.model` value it answers to (`mesh`, `mano`, `open`).
     fn name(&self) -> &'static str;
+    /// Builds the posed hand of a record's `hand` in the grasp frame.
     fn build(&self, spec: &HandSpec, ctx: &HandContext) -> Result<HandMesh>;
 }
 

@@ -24,9 +24,13 @@ pub const KEYPOINTS_21: [usize; 21] = [
     0, 13, 14, 15, 16, 1, 2, 3, 17, 4, 5, 6, 18, 10, 11, 12, 19, 7, 8, 9, 20,
 ];
 
+/// A hand model in MANO's layout, ready to pose: one side of the MANO model or of the
+/// open hand.
 #[derive(Clone, Debug)]
 pub struct SkinnedHand {
+    /// Which hand this is; a left hand is the right one mirrored in x.
     pub side: Side,
+    /// The template, blend shapes, skinning weights and skeleton that posing reads.
     pub rig: Rig,
     /// The faces as published (MANO: open at the wrist).
     pub open_faces: Arc<[[u32; 3]]>,

@@ -31,14 +31,22 @@ use crate::error::{Error, Result};
 /// A Python value from a pickle.
 #[derive(Clone, Debug, PartialEq)]
 pub enum PyValue {
+    /// Python's `None`.
     None,
+    /// A `bool`.
     Bool(bool),
+    /// An `int` that fits in i64 (a larger one is [`PyValue::Invalid`]).
     Int(i64),
+    /// A `float`, or a numpy float scalar.
     Float(f64),
     /// `str` (Python 3) or a Python 2 `str`/`unicode` that is valid UTF-8.
     Str(String),
+    /// `bytes`, also as `_codecs.encode(str, 'latin1')` (how Python 3 pickles them at
+    /// protocol 2).
     Bytes(Vec<u8>),
+    /// A `list`, `set` or `frozenset`, or a numpy object array's elements (flattened).
     List(Vec<PyValue>),
+    /// A `tuple`.
     Tuple(Vec<PyValue>),
     /// Entries in pickle order (keys may be any value; see [`PyValue::get`]).
     Dict(Vec<(PyValue, PyValue)>),
@@ -46,7 +54,9 @@ pub enum PyValue {
     Array(NdArray),
     /// An instance of another class: `module.name` and its state (`None` if none).
     Object {
+        /// The class as `module.name`, e.g. `chumpy.ch.Ch`.
         class: String,
+        /// Its BUILD state, or the arguments it was called with; `PyValue::None` if none.
         state: Box<PyValue>,
     },
     /// A value that could not be decoded, and why.
@@ -56,17 +66,21 @@ pub enum PyValue {
 /// A numpy array: values as f64 in C order (row-major), whatever the stored order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NdArray {
+    /// Dimensions, outermost first; empty for a 0-d array.
     pub shape: Vec<u64>,
     /// numpy's descr without byte order: `f8`, `f4`, `i8`, `b1`, ...
     pub dtype: String,
+    /// The elements in C order; integers and bools (0/1) converted to f64.
     pub values: Vec<f64>,
 }
 
 impl NdArray {
+    /// Number of elements (the product of `shape`).
     pub fn len(&self) -> usize {
         self.values.len()
     }
 
+    /// Whether the array has no elements.
     pub fn is_empty(&self) -> bool {
         self.values.is_empty()
     }

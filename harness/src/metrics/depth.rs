@@ -3,15 +3,20 @@
 
 use super::VertexFacts;
 
+/// How deep a hand is in the object; the distances are whatever the protocol's depth rule
+/// measured for the inside vertices (surface or nearest object vertex).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Depth {
-    /// Max over inside vertices of the surface distance (m); 0 when none is inside.
+    /// Max over inside vertices of that distance (m); 0 when none is inside.
     pub max_m: f64,
     /// Mean over inside vertices (m); 0 when none is inside (G-HOP's avgD per grasp).
     pub mean_m: f64,
+    /// Hand vertices inside the object.
     pub n_inside: usize,
 }
 
+/// The depth over the vertices that `facts` marks inside; each of them must carry its
+/// distance (panics otherwise).
 pub fn penetration(facts: &VertexFacts) -> Depth {
     let d: Vec<f64> = facts
         .inside

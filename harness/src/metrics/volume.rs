@@ -1,7 +1,7 @@
 //! Intersection volume of hand and object, the two ways the protocols count it.
 
 use crate::geometry::voxel::unique_indices;
-use crate::geometry::{SurfaceMesh, WindingMesh};
+use crate::geometry::{Inside, SurfaceMesh, WindingMesh};
 use crate::mesh::{norm, Aabb, Vec3};
 
 /// `grasptta`/`obman`: the object's surface voxels (grid indices of its subdivided
@@ -26,7 +26,9 @@ pub fn shell_volume(
 
 /// A closed (or nearly closed) surface for the filled-voxel count.
 pub struct Solid<'a> {
+    /// Distance queries to the mesh, to skip grid blocks that no surface crosses.
     pub surface: &'a SurfaceMesh,
+    /// Winding numbers of the mesh, which classify grid points.
     pub winding: &'a WindingMesh,
     /// Closed and consistently oriented: the winding number is then 0 or 1.
     pub watertight: bool,

@@ -3,7 +3,7 @@
 //! value per object set in bold, the protocol and version in the caption.
 
 use super::{mean_text, Exporter, Table};
-use crate::columns::Better;
+use harness::figures::Better;
 
 pub struct Latex;
 

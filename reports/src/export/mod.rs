@@ -13,8 +13,8 @@ use harness::pipeline::RunSummary;
 use harness::summary::Stats;
 use serde::Serialize;
 
-use crate::columns::{Better, Column, COLUMNS};
 use crate::load::Results;
+use harness::figures::{Better, Figure, FIGURES};
 
 pub use self::csv::Csv;
 pub use self::json::Json;
@@ -28,7 +28,7 @@ pub struct Table {
     /// graspbench versions that produced the rows (one, unless results are mixed).
     pub versions: Vec<String>,
     #[serde(serialize_with = "column_keys")]
-    pub columns: Vec<&'static Column>,
+    pub columns: Vec<&'static Figure>,
     pub rows: Vec<Row>,
 }
 
@@ -46,7 +46,7 @@ pub struct Row {
     pub best: Vec<bool>,
 }
 
-fn column_keys<S: serde::Serializer>(c: &[&'static Column], s: S) -> Result<S::Ok, S::Error> {
+fn column_keys<S: serde::Serializer>(c: &[&'static Figure], s: S) -> Result<S::Ok, S::Error> {
     s.collect_seq(c.iter().map(|c| c.key))
 }
 
@@ -77,7 +77,7 @@ impl Table {
 }
 
 /// A cell's mean, formatted with the column's decimals; `-` when absent.
-pub fn mean_text(cell: &Option<Stats>, column: &Column) -> String {
+pub fn mean_text(cell: &Option<Stats>, column: &Figure) -> String {
     cell.as_ref()
         .and_then(|s| s.mean)
         .map(|v| format!("{v:.*}", column.decimals))
@@ -117,7 +117,7 @@ pub fn tables(runs: &[(&str, &RunSummary)]) -> Vec<Table> {
                 n: m.n_grasps - m.n_failed,
                 n_failed: m.n_failed,
                 // Filled below, once the table's columns are known.
-                cells: COLUMNS
+                cells: FIGURES
                     .iter()
                     .map(|c| m.figures.get(c.key).cloned())
                     .collect(),
@@ -126,14 +126,14 @@ pub fn tables(runs: &[(&str, &RunSummary)]) -> Vec<Table> {
         }
     }
     for t in &mut out {
-        let keep: Vec<usize> = (0..COLUMNS.len())
+        let keep: Vec<usize> = (0..FIGURES.len())
             .filter(|&i| {
                 t.rows
                     .iter()
                     .any(|r| r.cells[i].as_ref().is_some_and(|s| s.mean.is_some()))
             })
             .collect();
-        t.columns = keep.iter().map(|&i| &COLUMNS[i]).collect();
+        t.columns = keep.iter().map(|&i| &FIGURES[i]).collect();
         for r in &mut t.rows {
             r.cells = keep.iter().map(|&i| r.cells[i].take()).collect();
         }
@@ -146,17 +146,9 @@ pub fn tables(runs: &[(&str, &RunSummary)]) -> Vec<Table> {
 pub fn tables_of(results: &[Results]) -> Vec<Table> {
     let runs: Vec<(&str, &RunSummary)> = results
         .iter()
-        .map(|r| (object_set(&r.summary), &r.summary))
+        .map(|r| (r.summary.inputs.object_set(), &r.summary))
         .collect();
     tables(&runs)
-}
-
-/// The object set a run scored, as recorded in its summary.
-pub fn object_set(s: &RunSummary) -> &str {
-    s.inputs
-        .get("object_set")
-        .and_then(|v| v.as_str())
-        .unwrap_or("?")
 }
 
 fn mark_best(t: &mut Table) {

@@ -7,15 +7,15 @@ use std::path::{Path, PathBuf};
 use anyhow::{anyhow, bail, Context, Result};
 use harness::grasp::{parse_line, GraspRecord};
 use harness::hand::{hand_model, HandContext};
-use harness::objects::ObjectSet;
 use harness::results::GraspResult;
+use harness::ObjectSet;
 use image::{Rgb, RgbImage};
 
 use super::{draw_text, known_key, Anchor};
-use crate::columns::{column, Better};
 use crate::hand_view::zone_colours;
 use crate::load::{figure, Results};
 use crate::raster::{render, tile, Colour, Shape, View};
+use harness::figures::{by_key, Better};
 
 /// The thumbnails' view, in the grasp frame: from +x, +z and a little -y, `y` up.
 pub const THUMBNAIL_VIEW: View = View {
@@ -56,7 +56,7 @@ impl<'a> Ranked<'a> {
 /// `min(k, n)`, the bottom what is left, up to `k`).
 pub fn rank<'a>(results: &'a Results, key: &str, k: usize) -> Result<Ranked<'a>> {
     known_key(key)?;
-    let better = column(key).map(|c| c.better).unwrap_or(Better::Lower);
+    let better = by_key(key).map(|c| c.better).unwrap_or(Better::Lower);
     let mut order: Vec<(&GraspResult, f64)> = results
         .grasps
         .iter()
@@ -82,7 +82,7 @@ pub fn rank<'a>(results: &'a Results, key: &str, k: usize) -> Result<Ranked<'a>>
 /// What [`thumbnails`] draws, and from which inputs.
 #[derive(Clone, Debug)]
 pub struct ThumbnailOptions {
-    /// Column to rank by (a key of [`crate::columns::COLUMNS`]).
+    /// Figure to rank by (a key of [`harness::figures::FIGURES`]).
     pub key: String,
     /// How many best and how many worst grasps.
     pub k: usize,
@@ -111,12 +111,16 @@ impl ThumbnailOptions {
     }
 }
 
+/// An input of the run (`grasps`, `objects`) as its summary recorded it.
 fn input<'a>(results: &'a Results, name: &str) -> Result<&'a str> {
-    results
-        .summary
-        .inputs
-        .get(name)
-        .and_then(|v| v.as_str())
+    let inputs = &results.summary.inputs;
+    let value = match name {
+        "grasps" => &inputs.grasps,
+        "objects" => &inputs.objects,
+        _ => unreachable!("thumbnails read the grasps and objects inputs"),
+    };
+    Some(value.as_str())
+        .filter(|v| !v.is_empty())
         .ok_or_else(|| {
             anyhow!(
                 "{}: summary.json has no inputs.{name}; give it explicitly",
@@ -193,7 +197,7 @@ pub fn thumbnails(results: &Results, opts: &ThumbnailOptions) -> Result<RgbImage
         "per record" | "" => None,
         m => Some(m.to_string()),
     };
-    let col = column(&opts.key).expect("checked by rank");
+    let col = by_key(&opts.key).expect("checked by rank");
     let size = opts.size.max(16);
 
     let mut tiles = Vec::with_capacity(chosen.len());

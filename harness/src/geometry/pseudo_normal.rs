@@ -1,0 +1,41 @@
+//! The inside test of `halo` and `oakink`'s depth: the sign of the closest feature's
+//! pseudo-normal (libigl's default signed distance, Baerentzen and Aanaes 2005),
+//! through parry's oriented triangle mesh. Meaningful only on a manifold, consistently
+//! oriented mesh, so building one checks that.
+
+use parry3d::query::PointQuery;
+use parry3d::shape::{TriMesh, TriMeshFlags};
+
+use super::distance::to_parry;
+use super::Inside;
+use crate::error::{Error, Result};
+use crate::mesh::{Mesh, Vec3};
+
+/// A mesh with parry's pseudo-normals (its `ORIENTED` flag).
+pub struct PseudoNormalMesh {
+    tri: TriMesh,
+}
+
+impl PseudoNormalMesh {
+    /// Fails, naming `what`, when the mesh is not manifold or not consistently oriented.
+    pub fn new(mesh: &Mesh, what: &str) -> Result<PseudoNormalMesh> {
+        let vertices = mesh.vertices.iter().map(|v| to_parry(*v)).collect();
+        let tri = TriMesh::with_flags(vertices, mesh.faces.clone(), TriMeshFlags::ORIENTED)
+            .map_err(|e| {
+                Error::mesh(
+                    what,
+                    format!(
+                        "has no pseudo-normals (not manifold or not consistently oriented?): {e}"
+                    ),
+                )
+            })?;
+        Ok(PseudoNormalMesh { tri })
+    }
+}
+
+impl Inside for PseudoNormalMesh {
+    /// Inside by the sign of the closest feature's pseudo-normal.
+    fn contains(&self, p: Vec3) -> bool {
+        self.tri.project_local_point(to_parry(p), false).is_inside
+    }
+}

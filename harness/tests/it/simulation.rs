@@ -1,0 +1,176 @@
+//! Drop tests through the protocols, against free-fall kinematics and a pinch.
+
+use crate::common;
+use common::{score, translated};
+use harness::mesh::Mesh;
+use harness::primitives::{cuboid, icosphere, tessellated_box};
+
+/// Symplectic Euler (rapier, bullet): after n steps of dt from rest, g dt^2 n(n+1)/2.
+fn free_fall_cm(steps: f64) -> f64 {
+    9.8 * (1.0f64 / 240.0).powi(2) * steps * (steps + 1.0) / 2.0 * 100.0
+}
+
+fn far_slab() -> Mesh {
+    // Off every axis through the object, so no axis-aligned fall reaches it.
+    translated(tessellated_box([0.02, 0.08, 0.08], 0.004), [1.0, 1.0, 1.0])
+}
+
+#[test]
+fn a_grasp_that_misses_falls_freely() {
+    let legacy = score("grasptta", icosphere(0.04, 3), far_slab(), true);
+    let d = legacy.displacement_cm.unwrap();
+    assert!(
+        (d - free_fall_cm(35.0)).abs() < 1e-3,
+        "{d} vs {}",
+        free_fall_cm(35.0)
+    ); // 10.72 cm
+    let sim = legacy.sim.unwrap();
+    assert_eq!(
+        (sim.mode.as_str(), sim.failed, sim.success),
+        ("legacy", false, Some(false))
+    );
+    assert_eq!(sim.directions[0].gravity, "+y");
+
+    let strict = score("strict", icosphere(0.04, 3), far_slab(), true);
+    let sim = strict.sim.unwrap();
+    assert_eq!(sim.directions.len(), 6);
+    for dir in &sim.directions {
+        assert!(
+            (dir.translation_cm - free_fall_cm(240.0)).abs() < 1e-2,
+            "{dir:?}"
+        );
+        assert!(dir.rotation_deg.abs() < 1e-3);
+    }
+    assert_eq!(sim.success, Some(false));
+}
+
+/// Two tessellated slabs squeezing a 6 cm box 1.5 mm deep from either side in x hold it
+/// under the legacy drop; one slab alone does not. Over strict's full second the box
+/// slips (a static squeeze gives friction only through penetration recovery) but stays
+/// far from a free fall, which one slab alone gives in some direction.
+#[test]
+fn a_pinch_holds_and_one_finger_does_not() {
+    let pad = |x: f64| translated(tessellated_box([0.02, 0.05, 0.05], 0.005), [x, 0.0, 0.0]);
+    let (left, right) = (pad(-0.03 - 0.01 + 0.0015), pad(0.03 + 0.01 - 0.0015));
+    let mut both = left.clone();
+    let base = both.vertices.len() as u32;
+    both.vertices.extend(right.vertices.iter().copied());
+    both.faces
+        .extend(right.faces.iter().map(|f| f.map(|i| i + base)));
+    let object = cuboid([0.06, 0.05, 0.10]);
+    let held = score("grasptta", object.clone(), both.clone(), true);
+    assert_eq!(
+        held.sim.as_ref().unwrap().success,
+        Some(true),
+        "{:?}",
+        held.sim
+    );
+    // One pad alone pressing 1.5 mm from the side: pybullet pushes the box off it
+    // (2.3 cm in 35 steps, the peer's scene); the calibrated legacy drop holds it
+    // (0.08 cm), one of the disagreements docs/calibration.md reports, so the legacy
+    // single pad is not asserted here.
+    let squeezed = score("strict", object.clone(), both, true);
+    assert!(
+        squeezed.displacement_cm.unwrap() < 10.0,
+        "{:?}",
+        squeezed.sim
+    );
+    let one = score("strict", object, right, true);
+    assert!(
+        one.displacement_cm.unwrap() > 0.9 * free_fall_cm(240.0),
+        "{:?}",
+        one.sim
+    );
+}
+
+/// `oakink` reports the final centre's distance from the origin (its
+/// `norm(pos_end)`): an object 10 cm off the origin that falls freely is
+/// sqrt(10^2 + fall^2) cm away; at the origin it is the fall alone.
+#[test]
+fn oakink_displacement_counts_the_initial_offset() {
+    let off = score(
+        "oakink",
+        translated(icosphere(0.04, 3), [0.1, 0.0, 0.0]),
+        far_slab(),
+        true,
+    );
+    let want = (10.0f64.powi(2) + free_fall_cm(35.0).powi(2)).sqrt();
+    let d = off.displacement_cm.unwrap();
+    assert!((d - want).abs() < 1e-3, "{d} vs {want}");
+    let at_origin = score("oakink", icosphere(0.04, 3), far_slab(), true);
+    assert!((at_origin.displacement_cm.unwrap() - free_fall_cm(35.0)).abs() < 1e-3);
+    assert_eq!(off.sim.unwrap().mode, "legacy-from-origin");
+}
+
+/// The demo's records on the primitives, scored under `strict` with the articulated hand.
+fn actuated_demo(
+    edit: impl Fn(&mut harness::grasp::GraspRecord),
+) -> Vec<(String, harness::results::Figures)> {
+    use harness::evaluate::{EvalOptions, Evaluator};
+    let dir = tempfile::tempdir().unwrap();
+    let set = harness::objects::ObjectSet::primitives();
+    let path = harness::demo::write_demo_grasps(&set, dir.path()).unwrap();
+    let opts = EvalOptions::default();
+    let warn = |_: String| {};
+    let strict = harness::protocol::by_name("strict").unwrap();
+    let ev = Evaluator::new(
+        &set,
+        strict,
+        opts,
+        sim::DecompositionCache::disabled(),
+        &warn,
+    );
+    let ctx = harness::hand::HandContext::new(dir.path().into(), None);
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| harness::grasp::parse_line(l).unwrap())
+        .filter(|r| r.object == "primitives/cylinder" || r.object == "primitives/box")
+        .map(|mut r| {
+            edit(&mut r);
+            let f = ev.evaluate(&r, &ctx).unwrap();
+            (r.method.clone(), f)
+        })
+        .collect()
+}
+
+#[test]
+fn the_articulated_hand_gates_deep_grasps_and_drops_hands_that_do_not_grip() {
+    // Pushed 12 mm further along the palm normal (+y), every grasp is deeper than the
+    // 1 cm gate; touching (a flat hand 1 mm short, which cannot squeeze) and missing
+    // (2 cm short) hands never hold.
+    for (method, f) in actuated_demo(|r| {
+        if r.method == "wrap" {
+            r.hand.transl.as_mut().unwrap()[1] += 0.012;
+        }
+    }) {
+        let sim = f.sim.as_ref().unwrap();
+        assert_eq!(sim.sim_mode.as_deref(), Some("actuated"));
+        match method.as_str() {
+            "wrap" => {
+                assert!(f.max_depth_cm > 1.0, "{f:?}");
+                assert_eq!(sim.success, Some(false));
+                assert!(sim.directions.is_empty());
+                assert!(
+                    sim.sim_status.as_deref().unwrap().starts_with("gated"),
+                    "{sim:?}"
+                );
+                // Counted as dropped: the free flight of a 0.5 s hold, 120 steps of
+                // 1/240 s in two substeps each (semi-implicit Euler: g h^2 N (N + 1) / 2).
+                let flight = 9.8 * (1.0f64 / 480.0).powi(2) * 240.0 * 241.0 / 2.0 * 100.0;
+                assert!((f.displacement_cm.unwrap() - flight).abs() < 1e-9, "{f:?}");
+            }
+            "touch" | "miss" => {
+                assert!(f.max_depth_cm < 1.0);
+                assert_eq!(sim.success, Some(false), "{method}: {sim:?}");
+                assert_eq!(sim.directions.len(), 6);
+            }
+            _ => {}
+        }
+    }
+}
+
+#[test]
+fn the_articulated_hand_gives_the_same_bits_twice() {
+    assert_eq!(actuated_demo(|_| {}), actuated_demo(|_| {}));
+}

@@ -1,0 +1,12 @@
+//! The sim crate's integration tests, one binary (one link) with a module per file.
+
+mod bodies;
+mod cache;
+mod common;
+mod determinism;
+mod errors;
+mod free_fall;
+mod holding;
+mod solver_iterations;
+mod squeeze;
+mod timing;

@@ -1,0 +1,10 @@
+//! The graspbench crate's integration tests, one binary (one link) with a module per file.
+
+mod cli;
+mod data;
+mod generate;
+mod hand_export;
+mod html_browser;
+mod parity;
+mod report;
+mod sweep;
