@@ -167,10 +167,9 @@ fn write_reports(folders: &[PathBuf], out: &Path) -> Result<()> {
         let path = out.join(name);
         std::fs::write(&path, bytes).with_context(|| format!("{}: cannot write", path.display()))
     };
-    write(
-        "report.md",
-        Markdown.export(&tables_of(&results)).as_bytes(),
-    )?;
+    let runs: Vec<_> = results.iter().map(|r| &r.summary).collect();
+    let md = Markdown.export(&tables_of(&results)) + &reports::validity_markdown(&runs);
+    write("report.md", md.as_bytes())?;
     write("report.html", reports::html::report(&results)?.as_bytes())?;
     std::fs::create_dir_all(out.join("plots"))?;
     write(

@@ -11,6 +11,7 @@ mod import;
 mod merge;
 mod plot;
 mod progress;
+mod rank;
 mod regress;
 mod report;
 mod sweep;
@@ -64,6 +65,9 @@ enum Command {
     Ghop(ghop::GhopArgs),
     /// Hand tools: `hand export` writes a posed hand as OBJ, to look at it.
     Hand(hand::HandArgs),
+    /// G-HOP's ranking score for every grasp of a file (any method's): a ranked copy of
+    /// the records, for `eval` and `report --rank-by score`.
+    Rank(rank::RankArgs),
     /// Tables (Markdown, LaTeX, CSV, JSON) or an HTML report from results folders.
     Report(report::ReportArgs),
     /// One plot (box plot, displacement histogram, contact map, best/worst thumbnails) as
@@ -95,6 +99,7 @@ fn main() {
         Command::Methods(a) => generate::methods(a),
         Command::Import(a) => import::run(a),
         Command::Merge(a) => merge::run(a),
+        Command::Rank(a) => rank::run(a),
         Command::Report(a) => report::run(a),
         Command::Plot(a) => plot::run(a),
         Command::Regress(a) => regress::run(a),

@@ -47,7 +47,12 @@ pub fn run(a: ReportArgs) -> Result<i32> {
         reports::html::report(&results)?
     } else {
         let tables = reports::export::tables_of(&results);
-        reports::export::exporter(&format)?.export(&tables)
+        let mut text = reports::export::exporter(&format)?.export(&tables);
+        if format == "md" {
+            let runs: Vec<_> = results.iter().map(|r| &r.summary).collect();
+            text.push_str(&reports::validity_markdown(&runs));
+        }
+        text
     };
     match &a.out {
         Some(out) => {

@@ -19,6 +19,7 @@ pub mod minilm;
 pub mod nn;
 pub mod ops;
 pub mod prior;
+pub mod rank;
 pub mod synth;
 pub mod text;
 pub mod train;

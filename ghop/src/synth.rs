@@ -124,15 +124,12 @@ impl GraspGenerator for Ghop {
     fn prepare(&self, target: &Target) -> Result<Box<dyn Prepared + '_>> {
         let prior = self.prior()?;
         let what = &target.spec.id;
-        let (sdf_u, norm) = object_sdf_tensor(target.mesh, SDF_RES, &prior.device)
-            .map_err(|e| Error::input(format!("object `{what}`: {e:#}")))?;
-        let prompt = crate::text::prompt(&target.spec.category, false).map_err(Error::input)?;
-        let cond = prior.context(std::slice::from_ref(&prompt)).map_err(|e| {
-            Error::input(format!(
-                "object `{what}` (category `{}`): {e:#}",
-                target.spec.category
-            ))
-        })?;
+        let ObjectCondition {
+            sdf_u,
+            norm,
+            cond,
+            prompt,
+        } = ObjectCondition::new(prior, target.spec, target.mesh)?;
         let uncond = prior
             .context(&[String::new()])
             .map_err(|e| Error::input(format!("{e:#}")))?;
@@ -147,6 +144,45 @@ impl GraspGenerator for Ghop {
             prompt,
             sdf,
         }))
+    }
+}
+
+/// What the prior needs of an object: its SDF grid in the prior's units, the
+/// normalisation that put it there, and the text condition of its category.
+pub struct ObjectCondition {
+    /// The object's SDF `[1, 1, 64^3]` in the prior's units.
+    pub sdf_u: Tensor,
+    /// Object frame (m) to the prior's units.
+    pub norm: Normalisation,
+    /// The prompt's text embedding `[1, 1, D]`.
+    pub cond: Tensor,
+    /// The category's prompt (GHOP.md's template).
+    pub prompt: String,
+}
+
+impl ObjectCondition {
+    /// The object's condition; errors name the object (and its category).
+    pub fn new(
+        prior: &Prior,
+        spec: &harness::objects::ObjectSpec,
+        mesh: &harness::Mesh,
+    ) -> Result<ObjectCondition> {
+        let what = &spec.id;
+        let (sdf_u, norm) = object_sdf_tensor(mesh, SDF_RES, &prior.device)
+            .map_err(|e| Error::input(format!("object `{what}`: {e:#}")))?;
+        let prompt = crate::text::prompt(&spec.category, false).map_err(Error::input)?;
+        let cond = prior.context(std::slice::from_ref(&prompt)).map_err(|e| {
+            Error::input(format!(
+                "object `{what}` (category `{}`): {e:#}",
+                spec.category
+            ))
+        })?;
+        Ok(ObjectCondition {
+            sdf_u,
+            norm,
+            cond,
+            prompt,
+        })
     }
 }
 

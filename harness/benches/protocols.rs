@@ -62,7 +62,13 @@ fn bench_protocol(
 fn grasptta(c: &mut Criterion) {
     let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/parity");
     let objects = ObjectSet::open(fixture.join("objects.toml").to_str().unwrap()).unwrap();
-    bench_protocol(c, "grasptta", &objects, &fixture.join("grasps.jsonl"), "fixture");
+    bench_protocol(
+        c,
+        "grasptta",
+        &objects,
+        &fixture.join("grasps.jsonl"),
+        "fixture",
+    );
 }
 
 fn strict(c: &mut Criterion) {

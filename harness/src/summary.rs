@@ -53,6 +53,79 @@ pub struct MethodSummary {
     pub n_static_sim: usize,
     /// Stats by figure key (`max_depth_cm`, ..., `entropy`, `cluster_size_cm`).
     pub figures: BTreeMap<String, Stats>,
+    /// When grasps carry a ranking `score`: how well it predicts the figures.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub validity: Option<Validity>,
+}
+
+/// How well the records' ranking `score` (lower = better) predicts the physics, over
+/// the scored grasps that have each figure, comparing grasps of the same object only (a
+/// score's level follows its object; G-HOP ranks the grasps of one object): Spearman's
+/// rho with max depth, volume and displacement within each object, weighted by its
+/// grasps (positive = the score rises with them, as it should), and the AUROC of the
+/// score for held vs dropped grasps of the same object (the chance a held grasp scores
+/// lower; 0.5 = no better than chance). `None` where too few grasps have the figure.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Validity {
+    /// Scored grasps.
+    pub n_scored: usize,
+    /// Spearman's rho of score and max depth.
+    pub spearman_max_depth_cm: Option<f64>,
+    /// Spearman's rho of score and intersection volume.
+    pub spearman_volume_cm3: Option<f64>,
+    /// Spearman's rho of score and drop-test displacement.
+    pub spearman_displacement_cm: Option<f64>,
+    /// AUROC of the score for held (positive) vs dropped.
+    pub auroc_held: Option<f64>,
+    /// Held scored grasps behind the AUROC.
+    pub n_held: usize,
+    /// Dropped scored grasps behind the AUROC.
+    pub n_dropped: usize,
+}
+
+/// The [`Validity`] of a method's grasps; `None` when none carries a score.
+pub fn validity(rs: &[&GraspResult]) -> Option<Validity> {
+    use crate::metrics::validity::{auroc_within, spearman_within};
+    type Scored<'a> = Vec<(f64, &'a crate::results::Figures)>;
+    let mut by_object: BTreeMap<&str, Scored> = BTreeMap::new();
+    for r in rs {
+        if let (Some(s), Some(f)) = (r.score.filter(|s| s.is_finite()), r.figures.as_ref()) {
+            by_object.entry(r.object.as_str()).or_default().push((s, f));
+        }
+    }
+    if by_object.is_empty() {
+        return None;
+    }
+    let with = |get: &dyn Fn(&crate::results::Figures) -> Option<f64>| {
+        let groups: Vec<Vec<(f64, f64)>> = by_object
+            .values()
+            .map(|g| {
+                g.iter()
+                    .filter_map(|(s, f)| Some((*s, get(f).filter(|v| v.is_finite())?)))
+                    .collect()
+            })
+            .collect();
+        spearman_within(&groups)
+    };
+    let outcome = |g: &Scored, held: bool| -> Vec<f64> {
+        g.iter()
+            .filter(|(_, f)| f.sim.as_ref().and_then(|s| s.success) == Some(held))
+            .map(|(s, _)| *s)
+            .collect()
+    };
+    let groups: Vec<(Vec<f64>, Vec<f64>)> = by_object
+        .values()
+        .map(|g| (outcome(g, true), outcome(g, false)))
+        .collect();
+    Some(Validity {
+        n_scored: by_object.values().map(Vec::len).sum(),
+        spearman_max_depth_cm: with(&|f| Some(f.max_depth_cm)),
+        spearman_volume_cm3: with(&|f| Some(f.volume_cm3)),
+        spearman_displacement_cm: with(&|f| f.displacement_cm),
+        auroc_held: auroc_within(&groups),
+        n_held: groups.iter().map(|g| g.0.len()).sum(),
+        n_dropped: groups.iter().map(|g| g.1.len()).sum(),
+    })
 }
 
 fn is_zero(n: &usize) -> bool {
@@ -100,6 +173,7 @@ pub fn summarize(results: &[GraspResult]) -> BTreeMap<String, MethodSummary> {
                 n_sim_failed,
                 n_static_sim,
                 figures,
+                validity: validity(&rs),
             };
             (m, summary)
         })
@@ -235,5 +309,66 @@ mod tests {
             ((hi - lo) / 2.0 - half).abs() < 0.15 * half,
             "{lo} {hi} {half}"
         );
+    }
+
+    /// Two objects at very different score levels, each with a held grasp scoring
+    /// lower than its dropped one and depth rising with the score: within objects the
+    /// AUROC is 1 and rho is 1, although pooled the low object's dropped grasp beats the
+    /// high object's held one. Records without a score give no validity.
+    #[test]
+    fn validity_pairs_grasps_within_an_object() {
+        use crate::results::{Figures, SimOutcome};
+        let rec = |object: &str, score: Option<f64>, depth: f64, held: bool| GraspResult {
+            schema: String::new(),
+            version: String::new(),
+            protocol: "strict".into(),
+            protocol_version: 2,
+            id: format!("{object}/{depth}"),
+            object: object.into(),
+            method: "m".into(),
+            line: 1,
+            seed: None,
+            score,
+            status: "ok".into(),
+            figures: Some(Figures {
+                max_depth_cm: depth,
+                mean_depth_cm: depth,
+                n_inside: 0,
+                volume_cm3: depth,
+                contact: true,
+                n_contact: 1,
+                contact_2mm: None,
+                contact_area_frac: 0.1,
+                displacement_cm: Some(if held { 0.0 } else { 10.0 }),
+                sim: Some(SimOutcome {
+                    mode: "strict".into(),
+                    engine: "rapier3d".into(),
+                    failed: false,
+                    error: None,
+                    displacement_cm: None,
+                    success: Some(held),
+                    sim_mode: None,
+                    sim_status: None,
+                    directions: vec![],
+                }),
+                contact_vertices: None,
+                keypoints_cm: None,
+            }),
+        };
+        let rs = [
+            rec("a", Some(1.0), 0.1, true),
+            rec("a", Some(2.0), 0.2, false),
+            rec("a", Some(3.0), 0.3, false),
+            rec("b", Some(100.0), 0.1, true),
+            rec("b", Some(101.0), 0.2, false),
+            rec("b", Some(102.0), 0.3, false),
+        ];
+        let v = validity(&rs.iter().collect::<Vec<_>>()).unwrap();
+        assert_eq!((v.n_scored, v.n_held, v.n_dropped), (6, 2, 4));
+        assert_eq!(v.auroc_held, Some(1.0));
+        assert!((v.spearman_max_depth_cm.unwrap() - 1.0).abs() < 1e-12);
+        assert!((v.spearman_displacement_cm.unwrap() - 0.866_025_403_784_438_6).abs() < 1e-12);
+        let unscored = [rec("a", None, 0.1, true)];
+        assert_eq!(validity(&unscored.iter().collect::<Vec<_>>()), None);
     }
 }

@@ -178,3 +178,73 @@ fn bad_method_and_source_are_clear_errors() {
     ]);
     assert!(!o.status.success(), "{}", stderr(&o));
 }
+
+/// `graspbench rank` on the planner's grasps of the primitives: the same bytes at one
+/// and two threads; a record's score is the same ranked alone as among the others; an
+/// interrupted output (a torn last line) resumes to the same bytes; a record the prior
+/// cannot score (a left hand) keeps a status and no score, and the others go on.
+#[test]
+fn rank_is_deterministic_independent_of_neighbours_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let grasps = dir.path().join("h.jsonl");
+    generate(&grasps, &["--method", "heuristic", "-n", "1"]);
+    let mut lines: Vec<String> = std::fs::read_to_string(&grasps)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    let mut left: serde_json::Value = serde_json::from_str(&lines[0]).unwrap();
+    left["id"] = "left".into();
+    left["hand"]["side"] = "left".into();
+    lines.push(left.to_string());
+    std::fs::write(&grasps, lines.join("\n") + "\n").unwrap();
+    let rank = |input: &std::path::Path, out: &str, threads: &str| -> String {
+        let out = dir.path().join(out);
+        let o = graspbench(&[
+            "rank",
+            "--objects",
+            "builtin:primitives",
+            "--grasps",
+            input.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--steps",
+            "2",
+            "--draws",
+            "1",
+            "--threads",
+            threads,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        std::fs::read_to_string(out).unwrap()
+    };
+    let one = rank(&grasps, "r1.jsonl", "1");
+    assert_eq!(one, rank(&grasps, "r2.jsonl", "2"));
+    let records: Vec<serde_json::Value> = one
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(records.len(), 6);
+    for r in &records[..5] {
+        assert!(r["score"].as_f64().unwrap().is_finite(), "{r}");
+        assert_eq!(r["meta"]["ranking"]["status"], "ok");
+        assert_eq!(r["meta"]["ranking"]["noise"], "shared");
+    }
+    assert!(records[5].get("score").is_none());
+    let status = records[5]["meta"]["ranking"]["status"].as_str().unwrap();
+    assert!(
+        status.contains("left") && status.contains("right `open` hands"),
+        "{status}"
+    );
+
+    let alone = dir.path().join("alone.jsonl");
+    std::fs::write(&alone, format!("{}\n", lines[2])).unwrap();
+    let ranked_alone = rank(&alone, "alone-out.jsonl", "1");
+    assert_eq!(ranked_alone.lines().next(), one.lines().nth(2));
+
+    // Interrupted after two records and part of a third.
+    let torn = dir.path().join("torn.jsonl");
+    let cut: usize = one.lines().take(2).map(|l| l.len() + 1).sum::<usize>() + 10;
+    std::fs::write(&torn, &one[..cut]).unwrap();
+    assert_eq!(rank(&grasps, "torn.jsonl", "2"), one);
+}

@@ -7,6 +7,7 @@ mod grid;
 mod hand;
 mod nn;
 mod ops;
+mod rank;
 mod synth;
 mod text_encoder;
 mod toy_sampler;

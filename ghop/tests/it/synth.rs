@@ -13,10 +13,7 @@ use harness::mesh::Mesh;
 use harness::placement::SignedDistance;
 use harness::Side;
 
-fn prior() -> &'static Prior {
-    static P: std::sync::OnceLock<Prior> = std::sync::OnceLock::new();
-    P.get_or_init(|| Prior::shipped(&Device::Cpu).expect("the shipped prior loads"))
-}
+use crate::common::prior;
 
 fn sphere() -> Mesh {
     harness::primitives::icosphere(0.04, 3)

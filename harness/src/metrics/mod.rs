@@ -5,6 +5,7 @@
 pub mod contact;
 pub mod depth;
 pub mod diversity;
+pub mod validity;
 pub mod volume;
 
 /// What the metrics need to know about each hand vertex.

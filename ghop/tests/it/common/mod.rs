@@ -1,5 +1,13 @@
 //! Helpers the ghop integration tests share.
 
+/// The shipped prior on the CPU, loaded once for the whole test binary.
+pub fn prior() -> &'static ghop::prior::Prior {
+    static P: std::sync::OnceLock<ghop::prior::Prior> = std::sync::OnceLock::new();
+    P.get_or_init(|| {
+        ghop::prior::Prior::shipped(&candle_core::Device::Cpu).expect("the shipped prior loads")
+    })
+}
+
 /// A PyTorch Lightning checkpoint as `torch.save` lays it out: a zip with
 /// `archive/data.pkl` (protocol 2: a dict whose `state_dict` is an OrderedDict of
 /// `torch._utils._rebuild_tensor_v2(persistent storage, 0, size, stride, False,

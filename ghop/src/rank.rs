@@ -1,0 +1,335 @@
+//! G-HOP's ranking score for any method's grasps (`graspbench rank`): a record's hand,
+//! read back into the prior's frame, is scored as `generate --method ghop` scores its
+//! own grasps ([`rank_scores`], GHOP.md "Ranking": the mean over respaced steps and
+//! noise draws of `0.5 sum(((1 - abar)(eps_hat - eps))^2)`, lower = more plausible).
+//!
+//! Common random numbers: by default every grasp of an object is scored with the same
+//! steps and the same noise draws (seeded by the run's seed and the object id), so the
+//! differences between an object's grasps come from the grasps, not from the draws.
+//! [`Noise::PerGrasp`] draws each grasp's noise from its own id, as a generator that
+//! scores grasps one by one does.
+//!
+//! The score is G-HOP's, not normalised: its level follows the object (its SDF and
+//! prompt) by far more than an object's grasps differ (on the primitives, 10877 to
+//! 10939 between objects, under 0.5 within one), and G-HOP only ever ranks the grasps of
+//! one object. A per-object normalisation that keeps a record's score independent of
+//! the other records would need the object's score without a hand in the hand-centred
+//! grid, which the prior's hand channels cannot express; so compare grasps of one
+//! object: the validity figures of `eval`'s summary pair grasps within an object.
+
+use harness::grasp::GraspRecord;
+use harness::hand::open;
+use harness::pose::Pose;
+use harness::{Error, Result, Side};
+use sha2::{Digest, Sha256};
+
+use crate::prior::{rank_scores, Prior};
+use crate::synth::{grid_of, ObjectCondition, SdsResult};
+
+/// Where a grasp's noise comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Noise {
+    /// One stream per object (the run's seed and the object id): common random numbers.
+    Shared,
+    /// One stream per grasp (the run's seed and the grasp id).
+    PerGrasp,
+}
+
+impl Noise {
+    /// `shared` or `per-grasp`, as the command line and the records spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Noise::Shared => "shared",
+            Noise::PerGrasp => "per-grasp",
+        }
+    }
+}
+
+/// The ranking's settings; with the prior's identity they go into every ranked record.
+#[derive(Clone, Debug)]
+pub struct RankOptions {
+    /// Respaced indices (of 100) the score averages over.
+    pub steps: Vec<usize>,
+    /// Noise draws per index.
+    pub draws: usize,
+    /// The run's seed.
+    pub seed: u64,
+    /// Shared (default) or per-grasp noise.
+    pub noise: Noise,
+}
+
+/// The noise seed of a grasp: from the run's seed and the object id (shared) or the
+/// grasp id (per grasp), through SHA-256, so that it is the same on every machine.
+pub fn noise_seed(opts: &RankOptions, object: &str, grasp_id: &str) -> u64 {
+    let key = match opts.noise {
+        Noise::Shared => format!("rank/{}/object/{object}", opts.seed),
+        Noise::PerGrasp => format!("rank/{}/grasp/{grasp_id}", opts.seed),
+    };
+    let h = Sha256::digest(key.as_bytes());
+    u64::from_le_bytes(h[..8].try_into().expect("8 bytes"))
+}
+
+/// A record's hand as the prior's SDS parameters: the object -> hand rotation and
+/// translation (m) and the 45 articulation values. The prior was trained on right
+/// `open` hands, so only those are read (a MANO hand shares the topology but not the
+/// rest joints the prior's hand model uses). `wrist` is the prior's hand's rest wrist
+/// joint, about which the record's global rotation turns.
+pub fn hand_parameters(rec: &GraspRecord, wrist: [f64; 3]) -> Result<SdsResult> {
+    let h = &rec.hand;
+    if h.model != "open" || h.side.as_deref().unwrap_or("right") != "right" {
+        return Err(Error::input(format!(
+            "the G-HOP prior scores right `open` hands; this record's hand is {} `{}`",
+            h.side.as_deref().unwrap_or("right"),
+            h.model
+        )));
+    }
+    if rec.object_pose.is_some() {
+        return Err(Error::input(
+            "the G-HOP ranking reads hands in the object's frame; this record has an object_pose",
+        ));
+    }
+    let hand = open::hand(Side::Right);
+    let mut articulation = h.hand_pose.clone().unwrap_or_else(|| vec![0.0; 45]);
+    if articulation.len() != 45 || articulation.iter().any(|a| !a.is_finite()) {
+        return Err(Error::input(
+            "hand.hand_pose must be 45 finite axis-angle values",
+        ));
+    }
+    if !h.flat_hand_mean.unwrap_or(false) {
+        for (a, m) in articulation.iter_mut().zip(&hand.mean_pose) {
+            *a += m;
+        }
+    }
+    let orient: [f64; 3] = match h.global_orient.as_deref() {
+        None => [0.0; 3],
+        Some(g) => g
+            .try_into()
+            .map_err(|_| Error::input("hand.global_orient must be 3 values"))?,
+    };
+    let transl: [f64; 3] = match h.transl.as_deref() {
+        None => [0.0; 3],
+        Some(t) => t
+            .try_into()
+            .map_err(|_| Error::input("hand.transl must be 3 values"))?,
+    };
+    // The record: v_o = R (v_h - J0) + J0 + transl = R v_h + t, t = transl + J0 - R J0
+    // (hand -> object). The prior's parameters are its inverse, object -> hand.
+    let r = Pose::rotation_from_axis_angle(orient);
+    let j0 = wrist;
+    let rotated = harness::mat3::mul_vec(&r, j0);
+    let t = [0, 1, 2].map(|k| transl[k] + j0[k] - rotated[k]);
+    let rotation = harness::mat3::transpose(&r);
+    let back = harness::mat3::mul_vec(&rotation, t);
+    Ok(SdsResult {
+        rotation,
+        translation: back.map(|x| -x),
+        articulation,
+        loss_first: f64::NAN,
+        loss_last: f64::NAN,
+    })
+}
+
+/// One object's ranking: the prior and the object's condition, prepared once.
+pub struct ObjectRanker<'a> {
+    prior: &'a Prior,
+    object: String,
+    condition: ObjectCondition,
+}
+
+impl<'a> ObjectRanker<'a> {
+    /// Prepares `spec`'s condition (its SDF grid and prompt).
+    pub fn new(
+        prior: &'a Prior,
+        spec: &harness::objects::ObjectSpec,
+        mesh: &harness::Mesh,
+    ) -> Result<ObjectRanker<'a>> {
+        Ok(ObjectRanker {
+            prior,
+            object: spec.id.clone(),
+            condition: ObjectCondition::new(prior, spec, mesh)?,
+        })
+    }
+
+    /// The ranking score of one record of this object.
+    pub fn score(&self, rec: &GraspRecord, opts: &RankOptions) -> Result<f64> {
+        let params = hand_parameters(rec, self.prior.hand.rest_joint(0))?;
+        let fail = |e: anyhow::Error| Error::input(format!("G-HOP ranking: {e:#}"));
+        let c = &self.condition;
+        let grid = grid_of(self.prior, &c.sdf_u, &c.norm, &params).map_err(fail)?;
+        let seed = noise_seed(opts, &self.object, &rec.id);
+        let scores = rank_scores(self.prior, &grid, &c.cond, &opts.steps, opts.draws, &[seed])
+            .map_err(|e| fail(e.into()))?;
+        Ok(scores[0])
+    }
+}
+
+/// What [`rank_file`] did.
+#[derive(Debug)]
+pub struct RankReport {
+    /// Records written (scored or not), this run and the earlier one together.
+    pub records: usize,
+    /// Records that got a score.
+    pub scored: usize,
+    /// Records kept from an earlier, interrupted run into the same file.
+    pub resumed: usize,
+}
+
+/// The prior's identity and the settings, as every ranked record carries them.
+pub fn identity(weights_sha256: &str, opts: &RankOptions) -> serde_json::Value {
+    serde_json::json!({
+        "score": "G-HOP ranking: mean 0.5 sum(((1 - abar)(eps_hat - eps))^2), lower is better; compare grasps of one object",
+        "weights_sha256": weights_sha256,
+        "steps": opts.steps,
+        "draws": opts.draws,
+        "seed": opts.seed,
+        "noise": opts.noise.name(),
+    })
+}
+
+/// Scores every record of `grasps` into a copy at `out`: each line keeps its record
+/// with `score` set and `meta.ranking` holding [`identity`] and `status` (`ok`, or why
+/// the record could not be scored: then it has no `score`). Lines that are not records
+/// are copied as they are. Lines are written in input order and flushed in chunks, so
+/// an interrupted run resumes where it stopped; the file's bytes do not depend on
+/// `threads` (each score depends on its record, its object and the settings only).
+pub fn rank_file(
+    prior: &Prior,
+    objects: &harness::ObjectSet,
+    grasps: &std::path::Path,
+    out: &std::path::Path,
+    ranking: &serde_json::Value,
+    opts: &RankOptions,
+    threads: usize,
+    progress: &dyn harness::pipeline::Progress,
+) -> Result<RankReport> {
+    use rayon::prelude::*;
+    use std::io::Write;
+    let text = std::fs::read_to_string(grasps).map_err(|e| Error::file(grasps, e))?;
+    let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+    let kept = resume(out, &lines, ranking)?;
+    let mut file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(out)
+        .map_err(|e| Error::file(out, e))?;
+    progress.start(lines.len() as u64, kept as u64);
+    let rankers: Vec<std::sync::OnceLock<std::result::Result<ObjectRanker, String>>> =
+        (0..objects.objects.len())
+            .map(|_| Default::default())
+            .collect();
+    let ranker = |id: &str| -> Result<&ObjectRanker> {
+        let i = objects.position(id).ok_or_else(|| {
+            Error::input(format!(
+                "unknown object `{id}`: it is not in the object set `{}`",
+                objects.name
+            ))
+        })?;
+        rankers[i]
+            .get_or_init(|| {
+                let spec = &objects.objects[i];
+                let mesh = spec.load().map_err(|e| e.to_string())?;
+                ObjectRanker::new(prior, spec, &mesh).map_err(|e| e.to_string())
+            })
+            .as_ref()
+            .map_err(|e| Error::input(e.clone()))
+    };
+    let rank_line = |(k, line): (usize, &&str)| -> (String, bool) {
+        let Ok(mut rec) = harness::grasp::parse_line(line) else {
+            return (line.to_string(), false);
+        };
+        let result = ranker(&rec.object).and_then(|r| r.score(&rec, opts));
+        let mut meta = match rec.meta.take() {
+            Some(serde_json::Value::Object(m)) => m,
+            None => serde_json::Map::new(),
+            Some(other) => serde_json::Map::from_iter([("original".to_string(), other)]),
+        };
+        let mut id = ranking.clone();
+        let ok = result.is_ok();
+        id["status"] = match &result {
+            Ok(_) => "ok".into(),
+            Err(e) => format!("grasp `{}` (line {}): {e}", rec.id, k + 1).into(),
+        };
+        meta.insert("ranking".into(), id);
+        rec.meta = Some(serde_json::Value::Object(meta));
+        rec.score = result.ok();
+        (serde_json::to_string(&rec).expect("records serialise"), ok)
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .build()
+        .map_err(|e| Error::input(format!("thread pool: {e}")))?;
+    let mut scored = 0;
+    let chunk = 4 * threads.max(1);
+    let todo: Vec<(usize, &&str)> = lines.iter().enumerate().skip(kept).collect();
+    for part in todo.chunks(chunk) {
+        let done: Vec<(String, bool)> =
+            pool.install(|| part.par_iter().map(|&l| rank_line(l)).collect());
+        let mut buf = String::new();
+        for (line, ok) in done {
+            scored += ok as usize;
+            buf.push_str(&line);
+            buf.push('\n');
+        }
+        file.write_all(buf.as_bytes())
+            .and_then(|_| file.flush())
+            .map_err(|e| Error::file(out, e))?;
+        progress.advance(part.len() as u64);
+    }
+    progress.finish();
+    // Scored records kept from the earlier run count too.
+    let earlier = std::fs::read_to_string(out).map_err(|e| Error::file(out, e))?;
+    let scored_kept = earlier
+        .lines()
+        .take(kept)
+        .filter(|l| harness::grasp::parse_line(l).is_ok_and(|r| r.score.is_some()))
+        .count();
+    Ok(RankReport {
+        records: lines.len(),
+        scored: scored + scored_kept,
+        resumed: kept,
+    })
+}
+
+/// The number of complete lines an earlier run left in `out` for these input lines (a
+/// torn last line is cut off); refuses a file from another input or other settings.
+fn resume(out: &std::path::Path, lines: &[&str], ranking: &serde_json::Value) -> Result<usize> {
+    let Ok(old) = std::fs::read_to_string(out) else {
+        return Ok(0);
+    };
+    let complete = old.rfind('\n').map_or(0, |i| i + 1);
+    let mut kept = 0;
+    for (k, line) in old[..complete].lines().enumerate() {
+        let same = match (harness::grasp::parse_line(line), lines.get(k)) {
+            (Ok(done), Some(input)) => {
+                let input = harness::grasp::parse_line(input).ok();
+                let mut settings = done
+                    .meta
+                    .as_ref()
+                    .and_then(|m| m.get("ranking"))
+                    .cloned()
+                    .unwrap_or_default();
+                if let Some(m) = settings.as_object_mut() {
+                    m.remove("status");
+                }
+                input.is_some_and(|i| i.id == done.id) && settings == *ranking
+            }
+            (Err(_), Some(input)) => line == *input,
+            (_, None) => false,
+        };
+        if !same {
+            return Err(Error::file(
+                out,
+                format!(
+                    "line {} is not this grasp file's ranked record with these settings; \
+                     use a new --out (or delete it)",
+                    k + 1
+                ),
+            ));
+        }
+        kept += 1;
+    }
+    if complete < old.len() {
+        std::fs::write(out, &old[..complete]).map_err(|e| Error::file(out, e))?;
+    }
+    Ok(kept)
+}
