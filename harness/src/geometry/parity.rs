@@ -479,23 +479,14 @@ mod tests {
     use super::*;
     use crate::primitives;
 
-    fn lcg(seed: u64) -> impl FnMut() -> f64 {
-        let mut state = seed;
-        move || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
-
     /// The grid answers exactly what testing every triangle answers, in both
     /// precisions, for random points and for points whose ray grazes an edge (where
     /// the offset decides).
     #[test]
     fn grid_matches_brute_force() {
         let mesh = primitives::torus(0.05, 0.02, 24, 12);
-        let mut r = lcg(1);
+        let mut rng = crate::rng::SplitMix64::seeded(1);
+        let mut r = || rng.next_f64();
         for precision in [Precision::Torch32, Precision::Float64, Precision::Plain64] {
             let pm = ParityMesh::new(&mesh, precision);
             for k in 0..6000 {

@@ -190,13 +190,8 @@ mod tests {
     fn contains_matches_exact_sum() {
         let m = primitives::torus(0.05, 0.02, 32, 16);
         let w = WindingMesh::new(&m);
-        let mut state = 7u64;
-        let mut rnd = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.16
-        };
+        let mut rng = crate::rng::SplitMix64::seeded(7);
+        let mut rnd = || (rng.next_f64() - 0.5) * 0.16;
         for _ in 0..3000 {
             let p = [rnd(), rnd(), rnd() * 0.4];
             assert_eq!(w.contains(p), w.winding_number_exact(p) >= 0.5, "{p:?}");
