@@ -15,7 +15,7 @@ pub struct RankArgs {
     /// Object manifest (.toml/.json) or a built-in set (builtin:ho3d).
     #[arg(long)]
     objects: String,
-    /// Grasp records, JSON Lines (graspbench.grasp/v1); right `open` hands are scored.
+    /// Grasp records, JSON Lines (graspbench.grasp/v1); right `open` hands (and `mano` ones with flat_hand_mean) are scored.
     #[arg(long)]
     grasps: PathBuf,
     /// The ranked copy of the records (JSON Lines); a rerun resumes it.

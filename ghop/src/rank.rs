@@ -18,13 +18,13 @@
 //! object: the validity figures of `eval`'s summary pair grasps within an object.
 
 use harness::grasp::GraspRecord;
-use harness::hand::open;
-use harness::pose::Pose;
-use harness::{Error, Result, Side};
+use harness::{Error, Result};
 use sha2::{Digest, Sha256};
 
+use crate::dataset::record_pose;
+use crate::interaction;
 use crate::prior::{rank_scores, Prior};
-use crate::synth::{grid_of, ObjectCondition, SdsResult};
+use crate::synth::ObjectCondition;
 
 /// Where a grasp's noise comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -69,66 +69,6 @@ pub fn noise_seed(opts: &RankOptions, object: &str, grasp_id: &str) -> u64 {
     u64::from_le_bytes(h[..8].try_into().expect("8 bytes"))
 }
 
-/// A record's hand as the prior's SDS parameters: the object -> hand rotation and
-/// translation (m) and the 45 articulation values. The prior was trained on right
-/// `open` hands, so only those are read (a MANO hand shares the topology but not the
-/// rest joints the prior's hand model uses). `wrist` is the prior's hand's rest wrist
-/// joint, about which the record's global rotation turns.
-pub fn hand_parameters(rec: &GraspRecord, wrist: [f64; 3]) -> Result<SdsResult> {
-    let h = &rec.hand;
-    if h.model != "open" || h.side.as_deref().unwrap_or("right") != "right" {
-        return Err(Error::input(format!(
-            "the G-HOP prior scores right `open` hands; this record's hand is {} `{}`",
-            h.side.as_deref().unwrap_or("right"),
-            h.model
-        )));
-    }
-    if rec.object_pose.is_some() {
-        return Err(Error::input(
-            "the G-HOP ranking reads hands in the object's frame; this record has an object_pose",
-        ));
-    }
-    let hand = open::hand(Side::Right);
-    let mut articulation = h.hand_pose.clone().unwrap_or_else(|| vec![0.0; 45]);
-    if articulation.len() != 45 || articulation.iter().any(|a| !a.is_finite()) {
-        return Err(Error::input(
-            "hand.hand_pose must be 45 finite axis-angle values",
-        ));
-    }
-    if !h.flat_hand_mean.unwrap_or(false) {
-        for (a, m) in articulation.iter_mut().zip(&hand.mean_pose) {
-            *a += m;
-        }
-    }
-    let orient: [f64; 3] = match h.global_orient.as_deref() {
-        None => [0.0; 3],
-        Some(g) => g
-            .try_into()
-            .map_err(|_| Error::input("hand.global_orient must be 3 values"))?,
-    };
-    let transl: [f64; 3] = match h.transl.as_deref() {
-        None => [0.0; 3],
-        Some(t) => t
-            .try_into()
-            .map_err(|_| Error::input("hand.transl must be 3 values"))?,
-    };
-    // The record: v_o = R (v_h - J0) + J0 + transl = R v_h + t, t = transl + J0 - R J0
-    // (hand -> object). The prior's parameters are its inverse, object -> hand.
-    let r = Pose::rotation_from_axis_angle(orient);
-    let j0 = wrist;
-    let rotated = harness::mat3::mul_vec(&r, j0);
-    let t = [0, 1, 2].map(|k| transl[k] + j0[k] - rotated[k]);
-    let rotation = harness::mat3::transpose(&r);
-    let back = harness::mat3::mul_vec(&rotation, t);
-    Ok(SdsResult {
-        rotation,
-        translation: back.map(|x| -x),
-        articulation,
-        loss_first: f64::NAN,
-        loss_last: f64::NAN,
-    })
-}
-
 /// One object's ranking: the prior and the object's condition, prepared once.
 pub struct ObjectRanker<'a> {
     prior: &'a Prior,
@@ -150,14 +90,26 @@ impl<'a> ObjectRanker<'a> {
         })
     }
 
-    /// The ranking score of one record of this object.
+    /// The ranking score of one record of this object. Its hand enters the prior's
+    /// frame as the training grids' do ([`record_pose`]: right `open` hands, or right
+    /// `mano` hands with `flat_hand_mean`; the object pose applied), so a hand the prior
+    /// cannot take is an error naming why.
     pub fn score(&self, rec: &GraspRecord, opts: &RankOptions) -> Result<f64> {
-        let params = hand_parameters(rec, self.prior.hand.rest_joint(0))?;
         let fail = |e: anyhow::Error| Error::input(format!("G-HOP ranking: {e:#}"));
-        let c = &self.condition;
-        let grid = grid_of(self.prior, &c.sdf_u, &c.norm, &params).map_err(fail)?;
+        let (object_to_hand, articulation) = record_pose(rec, self.prior).map_err(fail)?;
+        let (p, c) = (self.prior, &self.condition);
+        let grid = interaction::build(
+            &p.cfg,
+            &p.first_stage(),
+            &p.hand,
+            &c.sdf_u,
+            &c.norm,
+            &object_to_hand,
+            &articulation,
+        )
+        .map_err(|e| fail(e.into()))?;
         let seed = noise_seed(opts, &self.object, &rec.id);
-        let scores = rank_scores(self.prior, &grid, &c.cond, &opts.steps, opts.draws, &[seed])
+        let scores = rank_scores(p, &grid, &c.cond, &opts.steps, opts.draws, &[seed])
             .map_err(|e| fail(e.into()))?;
         Ok(scores[0])
     }
@@ -206,7 +158,7 @@ pub fn rank_file(
     use std::io::Write;
     let text = std::fs::read_to_string(grasps).map_err(|e| Error::file(grasps, e))?;
     let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
-    let kept = resume(out, &lines, ranking)?;
+    let (kept, scored_kept) = resume(out, &lines, ranking)?;
     let mut file = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
@@ -276,13 +228,6 @@ pub fn rank_file(
         progress.advance(part.len() as u64);
     }
     progress.finish();
-    // Scored records kept from the earlier run count too.
-    let earlier = std::fs::read_to_string(out).map_err(|e| Error::file(out, e))?;
-    let scored_kept = earlier
-        .lines()
-        .take(kept)
-        .filter(|l| harness::grasp::parse_line(l).is_ok_and(|r| r.score.is_some()))
-        .count();
     Ok(RankReport {
         records: lines.len(),
         scored: scored + scored_kept,
@@ -290,17 +235,23 @@ pub fn rank_file(
     })
 }
 
-/// The number of complete lines an earlier run left in `out` for these input lines (a
-/// torn last line is cut off); refuses a file from another input or other settings.
-fn resume(out: &std::path::Path, lines: &[&str], ranking: &serde_json::Value) -> Result<usize> {
+/// The complete lines an earlier run left in `out` for these input lines, and how many
+/// of them carry a score (a torn last line is cut off); refuses a file from another
+/// input or other settings.
+fn resume(
+    out: &std::path::Path,
+    lines: &[&str],
+    ranking: &serde_json::Value,
+) -> Result<(usize, usize)> {
     let Ok(old) = std::fs::read_to_string(out) else {
-        return Ok(0);
+        return Ok((0, 0));
     };
     let complete = old.rfind('\n').map_or(0, |i| i + 1);
-    let mut kept = 0;
+    let (mut kept, mut scored) = (0, 0);
     for (k, line) in old[..complete].lines().enumerate() {
         let same = match (harness::grasp::parse_line(line), lines.get(k)) {
             (Ok(done), Some(input)) => {
+                scored += done.score.is_some() as usize;
                 let input = harness::grasp::parse_line(input).ok();
                 let mut settings = done
                     .meta
@@ -331,5 +282,5 @@ fn resume(out: &std::path::Path, lines: &[&str], ranking: &serde_json::Value) ->
     if complete < old.len() {
         std::fs::write(out, &old[..complete]).map_err(|e| Error::file(out, e))?;
     }
-    Ok(kept)
+    Ok((kept, scored))
 }

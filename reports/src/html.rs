@@ -114,29 +114,26 @@ pub fn report(results: &[Results]) -> Result<String> {
 /// The run's ranking-score validity (`summary.json`'s `validity`) as a table; empty when
 /// no method's grasps carry a score.
 fn validity_html(s: &harness::RunSummary) -> String {
-    let rows: Vec<_> = s
-        .methods
-        .iter()
-        .filter_map(|(m, ms)| Some((m, ms.validity.as_ref()?)))
-        .collect();
+    let rows = crate::validity_rows(s);
     if rows.is_empty() {
         return String::new();
     }
-    let num = |v: Option<f64>| v.map_or("–".to_string(), |x| format!("{x:.2}"));
-    let mut h = String::from("<table>\n<caption>Ranking score (lower = better) against the physics, grasps paired within an object: Spearman's rho with each figure (positive = the score rises with it), AUROC for held vs dropped (0.5 = chance)</caption>\n<thead><tr><th>method</th><th>scored</th><th>rho max depth</th><th>rho volume</th><th>rho displacement</th><th>AUROC held</th><th>held / dropped</th></tr></thead>\n<tbody>\n");
-    for (m, v) in rows {
-        let _ = writeln!(
-            h,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{} / {}</td></tr>",
-            esc(m),
-            v.n_scored,
-            num(v.spearman_max_depth_cm),
-            num(v.spearman_volume_cm3),
-            num(v.spearman_displacement_cm),
-            num(v.auroc_held),
-            v.n_held,
-            v.n_dropped
-        );
+    let cells = |tag: &str, row: &[String]| -> String {
+        row.iter()
+            .map(|c| format!("<{tag}>{}</{tag}>", esc(c)))
+            .collect()
+    };
+    let header: Vec<String> = crate::VALIDITY_HEADER
+        .iter()
+        .map(|h| h.to_string())
+        .collect();
+    let mut h = format!(
+        "<table>\n<caption>{}</caption>\n<thead><tr>{}</tr></thead>\n<tbody>\n",
+        esc(crate::VALIDITY_CAPTION),
+        cells("th", &header)
+    );
+    for row in rows {
+        let _ = writeln!(h, "<tr>{}</tr>", cells("td", &row));
     }
     h.push_str("</tbody>\n</table>\n");
     h

@@ -20,18 +20,48 @@ pub fn markdown_summary(s: &RunSummary) -> String {
     text
 }
 
-/// How well each method's ranking `score` predicts the physics (`summary.json`'s
-/// `validity`), one Markdown table per run that has any; empty when none has.
-pub fn validity_markdown(runs: &[&RunSummary]) -> String {
-    use std::fmt::Write as _;
+/// The header of a validity table (`summary.json`'s `validity`).
+pub const VALIDITY_HEADER: [&str; 7] = [
+    "method",
+    "scored",
+    "rho max depth",
+    "rho volume",
+    "rho displacement",
+    "AUROC held",
+    "held / dropped",
+];
+
+/// What a validity table says of its values, for its caption.
+pub const VALIDITY_CAPTION: &str = "Ranking score (lower = better) against the physics, \
+    grasps paired within an object: Spearman's rho with each figure (positive = the score \
+    rises with it), AUROC for held vs dropped (0.5 = chance)";
+
+/// The validity table's rows of a run, one per method whose grasps carry a score, as
+/// cells under [`VALIDITY_HEADER`]; empty when none has.
+pub fn validity_rows(s: &RunSummary) -> Vec<[String; 7]> {
     let num = |v: Option<f64>| v.map_or("–".to_string(), |x| format!("{x:.2}"));
+    s.methods
+        .iter()
+        .filter_map(|(m, ms)| {
+            let v = ms.validity.as_ref()?;
+            Some([
+                m.clone(),
+                v.n_scored.to_string(),
+                num(v.spearman_max_depth_cm),
+                num(v.spearman_volume_cm3),
+                num(v.spearman_displacement_cm),
+                num(v.auroc_held),
+                format!("{} / {}", v.n_held, v.n_dropped),
+            ])
+        })
+        .collect()
+}
+
+/// The validity tables of the runs that have one, in Markdown.
+pub fn validity_markdown(runs: &[&RunSummary]) -> String {
     let mut out = String::new();
     for s in runs {
-        let rows: Vec<_> = s
-            .methods
-            .iter()
-            .filter_map(|(m, ms)| Some((m, ms.validity.as_ref()?)))
-            .collect();
+        let rows = validity_rows(s);
         if rows.is_empty() {
             continue;
         }
@@ -40,26 +70,14 @@ pub fn validity_markdown(runs: &[&RunSummary]) -> String {
             .get("name")
             .and_then(|v| v.as_str())
             .unwrap_or("?");
-        let _ = writeln!(
-            out,
-            "\nRanking score (lower = better) against `{protocol}` on {}: Spearman's rho with \
-             each figure (positive = the score rises with it) and the AUROC for held vs \
-             dropped (0.5 = chance).\n\n| method | scored | rho max depth | rho volume | \
-             rho displacement | AUROC held | held / dropped |\n|---|---:|---:|---:|---:|---:|---:|",
-            s.inputs.object_set()
-        );
-        for (m, v) in rows {
-            let _ = writeln!(
-                out,
-                "| {m} | {} | {} | {} | {} | {} | {} / {} |",
-                v.n_scored,
-                num(v.spearman_max_depth_cm),
-                num(v.spearman_volume_cm3),
-                num(v.spearman_displacement_cm),
-                num(v.auroc_held),
-                v.n_held,
-                v.n_dropped
-            );
+        out.push_str(&format!(
+            "\n{VALIDITY_CAPTION}; protocol `{protocol}`, {}.\n\n| {} |\n|---|{}\n",
+            s.inputs.object_set(),
+            VALIDITY_HEADER.join(" | "),
+            "---:|".repeat(VALIDITY_HEADER.len() - 1)
+        ));
+        for row in rows {
+            out.push_str(&format!("| {} |\n", row.join(" | ")));
         }
     }
     out

@@ -5,7 +5,7 @@
 //! all 10, by 0.06 to 0.22).
 
 use baselines::heuristic::Heuristic;
-use ghop::rank::{hand_parameters, noise_seed, Noise, ObjectRanker, RankOptions};
+use ghop::rank::{noise_seed, Noise, ObjectRanker, RankOptions};
 use harness::generate::{grasp_seed, GenerateOptions, GraspGenerator, Target};
 use harness::grasp::GraspRecord;
 use harness::objects::{Builtin, ObjectSet};
@@ -93,12 +93,20 @@ fn a_hand_5_cm_behind_the_grasp_scores_worse() {
 
 #[test]
 fn hands_the_prior_was_not_trained_on_are_refused_with_a_reason() {
-    let (_, mut rec) = planner_grasp(Builtin::Sphere);
-    rec.hand.side = Some("left".into());
-    let e = hand_parameters(&rec, [0.0; 3]).err().unwrap().to_string();
+    let (spec, rec) = planner_grasp(Builtin::Sphere);
+    let ranker = ObjectRanker::new(prior(), &spec, &spec.load().unwrap()).unwrap();
+    let mut left = rec.clone();
+    left.hand.side = Some("left".into());
+    let e = ranker
+        .score(&left, &opts(Noise::Shared))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("right `open` hands"), "{e}");
-    let (_, mut rec) = planner_grasp(Builtin::Sphere);
-    rec.hand.hand_pose = Some(vec![0.0; 44]);
-    let e = hand_parameters(&rec, [0.0; 3]).err().unwrap().to_string();
+    let mut short = rec;
+    short.hand.hand_pose = Some(vec![0.0; 44]);
+    let e = ranker
+        .score(&short, &opts(Noise::Shared))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("45"), "{e}");
 }
