@@ -36,14 +36,24 @@ pub const VALIDITY_CAPTION: &str = "Ranking score (lower = better) against the p
     grasps paired within an object: Spearman's rho with each figure (positive = the score \
     rises with it), AUROC for held vs dropped (0.5 = chance)";
 
-/// The validity table's rows of a run, one per method whose grasps carry a score, as
-/// cells under [`VALIDITY_HEADER`]; empty when none has.
+/// The validity table's rows of a run, one per method whose grasps carry a score and
+/// give at least one defined figure (one grasp per object pairs nothing), as cells
+/// under [`VALIDITY_HEADER`]; empty when none does.
 pub fn validity_rows(s: &RunSummary) -> Vec<[String; 7]> {
     let num = |v: Option<f64>| v.map_or("–".to_string(), |x| format!("{x:.2}"));
     s.methods
         .iter()
         .filter_map(|(m, ms)| {
             let v = ms.validity.as_ref()?;
+            let defined = [
+                v.spearman_max_depth_cm,
+                v.spearman_volume_cm3,
+                v.spearman_displacement_cm,
+                v.auroc_held,
+            ];
+            if defined.iter().all(Option::is_none) {
+                return None;
+            }
             Some([
                 m.clone(),
                 v.n_scored.to_string(),

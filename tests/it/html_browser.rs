@@ -53,15 +53,14 @@ fn html_report_renders_in_chromium() {
         o
     };
 
-    // The DOM as Chromium parsed it: both protocol tables and both ranking-validity
-    // tables (the `ghop` grasps carry a score), their rows, the inline plots and the
+    // The DOM as Chromium parsed it: both tables, their rows, the inline plots and the
     // embedded contact maps survived parsing (no unbalanced markup swallowed them).
     let dom = String::from_utf8(browser(&["--dump-dom"]).stdout).unwrap();
-    assert_eq!(dom.matches("<table>").count(), 4, "tables");
+    assert_eq!(dom.matches("<table>").count(), 2, "tables");
     assert_eq!(
         dom.matches("<tr>").count(),
-        2 * (1 + 7) + 2 * (1 + 1),
-        "header + 7 methods per protocol table, header + ghop per validity table"
+        2 * (1 + 7),
+        "header + 7 methods per table"
     );
     assert!(dom.matches("<svg").count() >= 4, "plots");
     assert!(dom.contains("data:image/png;base64,"), "contact map");

@@ -176,12 +176,12 @@ fn demo_results_in_every_format() {
     // HTML: one self-contained file with tables, inline plots and the parameters.
     let html = report("html");
     assert!(
-        html.matches("<table>").count() == 4 && html.contains("<svg"),
+        html.matches("<table>").count() == 2 && html.contains("<svg"),
         "no tables or plots"
     );
-    // Besides a table per protocol, the `ghop` grasps carry a ranking score: a validity
-    // table per protocol.
-    assert_eq!(html.matches("<caption>Ranking score").count(), 2);
+    // The demo's `ghop` grasps carry a score, but one per object pairs nothing: no
+    // validity table (a table of undefined values would say nothing).
+    assert_eq!(html.matches("<caption>Ranking score").count(), 0);
     assert!(html.contains("data:image/png;base64,"), "no contact map");
     assert!(
         html.contains("winding") || html.contains("WindingNumber"),
