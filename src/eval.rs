@@ -32,6 +32,10 @@ pub struct EvalArgs {
     /// Skip the drop test.
     #[arg(long)]
     no_sim: bool,
+    /// Physics engine of the drop tests: rapier, or mujoco (a build with `--features
+    /// mujoco`).
+    #[arg(long, default_value = "rapier")]
+    engine: String,
     /// Use this hand model for every record (mesh, mano, open).
     #[arg(long)]
     hand_model: Option<String>,
@@ -53,6 +57,7 @@ pub fn run(a: EvalArgs) -> Result<i32> {
     let options = EvalOptions {
         gravity_axis: Axis::parse(&a.gravity_axis).map_err(anyhow::Error::msg)?,
         simulate: !a.no_sim,
+        engine: sim::engine_named(&a.engine)?,
         hand_model: a.hand_model,
         mano_dir: a
             .mano_dir

@@ -13,10 +13,14 @@ pub struct MergeArgs {
     /// Output folder: the same files, byte for byte, as one unsharded run.
     #[arg(long)]
     out: PathBuf,
+    /// Merge shards simulated with different physics engines (refused otherwise); the
+    /// merged run names every engine.
+    #[arg(long)]
+    allow_engine_mix: bool,
 }
 
 pub fn run(a: MergeArgs) -> Result<i32> {
-    let report = harness::pipeline::merge(&a.shards, &a.out)?;
+    let report = harness::pipeline::merge(&a.shards, &a.out, a.allow_engine_mix)?;
     print!("{}", reports::markdown_summary(&report.summary));
     eprintln!(
         "{} shards merged: {} grasps, {} failed; results in {}",

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use reports::regress::{compare, junit, markdown, Tolerance};
+use reports::regress::{compare_engines, junit, markdown, Tolerance};
 
 #[derive(Args)]
 pub struct RegressArgs {
@@ -26,6 +26,9 @@ pub struct RegressArgs {
     /// Write the Markdown summary here too (it always goes to standard output).
     #[arg(long)]
     markdown: Option<PathBuf>,
+    /// Compare runs whose drop tests used different physics engines (refused otherwise).
+    #[arg(long)]
+    allow_engine_mix: bool,
 }
 
 pub fn run(a: RegressArgs) -> Result<i32> {
@@ -40,7 +43,12 @@ pub fn run(a: RegressArgs) -> Result<i32> {
         Some(p) => Tolerance::load(p)?,
         None => Tolerance::default(),
     };
-    let v = compare(&load(&a.baseline)?, &load(&a.current)?, &tol)?;
+    let v = compare_engines(
+        &load(&a.baseline)?,
+        &load(&a.current)?,
+        &tol,
+        a.allow_engine_mix,
+    )?;
     let md = markdown(&v);
     print!("{md}");
     if let Some(p) = &a.markdown {

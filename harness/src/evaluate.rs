@@ -19,7 +19,6 @@ use crate::protocol::{DepthRule, HandFaces, InsideTest, Protocol, SimRule, Volum
 use crate::results::{DirectionResult, Figures, SimOutcome};
 
 /// The physics engine of the drop tests, as results name it.
-pub const ENGINE: &str = "rapier3d";
 /// Standard gravity of the published code (m/s^2).
 pub const GRAVITY: f64 = 9.8;
 /// What the legacy code scores for a simulation that fails (cm).
@@ -120,6 +119,8 @@ pub struct EvalOptions {
     pub mano_dir: Option<std::path::PathBuf>,
     /// VHACD settings; the protocol sets `max_hull_vertices` (see [`EvalOptions::decomposition_for`]).
     pub decomposition: sim::DecompositionParams,
+    /// The physics engine of the drop tests (`--engine`; rapier by default).
+    pub engine: &'static dyn sim::Engine,
 }
 
 impl EvalOptions {
@@ -146,6 +147,7 @@ impl Default for EvalOptions {
             hand_model: None,
             mano_dir: None,
             decomposition: sim::DecompositionParams::default(),
+            engine: &sim::Rapier,
         }
     }
 }
@@ -503,7 +505,7 @@ fn simulate(
             };
             let params = crate::articulation::ArticulationParams::strict();
             match crate::articulation::articulate(hand, &gap, &params) {
-                Some(art) => Ok(actuated(&body, pose, &art, max_depth_m)),
+                Some(art) => Ok(actuated(ev.options.engine, &body, pose, &art, max_depth_m)),
                 None => {
                     (ev.warn)(STATIC_STRICT_WARNING.into());
                     Ok(static_strict(ev, &body, pose, hand))
@@ -518,11 +520,16 @@ pub const STATIC_STRICT_WARNING: &str = "strict: mesh hands (no skeleton) cannot
 
 /// A simulation that could not run or blew up: flagged, with the legacy code's 10 cm
 /// where a legacy protocol scores one; never held.
-fn sim_failure(rule: SimRule, e: String, directions: Vec<DirectionResult>) -> SimOutcome {
+fn sim_failure(
+    engine: &dyn sim::Engine,
+    rule: SimRule,
+    e: String,
+    directions: Vec<DirectionResult>,
+) -> SimOutcome {
     let legacy = rule != SimRule::Strict;
     SimOutcome {
         mode: mode_name(rule).into(),
-        engine: ENGINE.into(),
+        engine: engine.label(),
         failed: true,
         error: Some(e),
         displacement_cm: legacy.then_some(LEGACY_SIM_FAILURE_CM),
@@ -553,8 +560,9 @@ fn legacy_drop(
     let axis = ev.options.gravity_axis;
     let params = drop_params(p.sim, axis.vector(GRAVITY));
     let hm = pick(hand, p.sim_hand);
+    let engine = ev.options.engine;
     let result = sim::StaticHand::with_sides(&hm.vertices, &hm.faces, params.hand_sides)
-        .and_then(|h| sim::drop_test(&h, body, pose.rotation, pose.translation, &params));
+        .and_then(|h| engine.drop_test(&h, body, pose.rotation, pose.translation, &params));
     match result {
         Ok(r) => {
             let d = direction(axis, &r);
@@ -568,7 +576,7 @@ fn legacy_drop(
             };
             SimOutcome {
                 mode: mode_name(p.sim).into(),
-                engine: ENGINE.into(),
+                engine: engine.label(),
                 failed: false,
                 error: None,
                 displacement_cm: Some(displacement),
@@ -578,7 +586,7 @@ fn legacy_drop(
                 directions: vec![d],
             }
         }
-        Err(e) => sim_failure(p.sim, e.to_string(), vec![]),
+        Err(e) => sim_failure(engine, p.sim, e.to_string(), vec![]),
     }
 }
 
@@ -603,6 +611,7 @@ pub fn gap_to(object: &PreparedObject, pose: &Pose, points: &[Vec3], margin: f64
 /// `strict` with a parametric hand: the penetration gate, then the articulated hand's
 /// squeeze and six holds against m g.
 fn actuated(
+    engine: &dyn sim::Engine,
     body: &sim::ObjectBody,
     pose: &Pose,
     art: &crate::articulation::Articulation,
@@ -617,7 +626,7 @@ fn actuated(
     }
     let outcome = |success, displacement_cm, directions, notes: Vec<String>| SimOutcome {
         mode: mode_name(SimRule::Strict).into(),
-        engine: ENGINE.into(),
+        engine: engine.label(),
         failed: false,
         error: None,
         displacement_cm,
@@ -646,7 +655,7 @@ fn actuated(
     };
     let hand = match sim::ArticulatedHand::new(&art.links) {
         Ok(h) => h,
-        Err(e) => return with_mode(sim_failure(SimRule::Strict, e.to_string(), vec![])),
+        Err(e) => return with_mode(sim_failure(engine, SimRule::Strict, e.to_string(), vec![])),
     };
     let capsules = hand.fallback_links();
     if !capsules.is_empty() {
@@ -656,7 +665,7 @@ fn actuated(
         ));
     }
     let forces = Axis::ALL.map(|a| a.vector(1.0));
-    match sim::squeeze_test(
+    match engine.squeeze_test(
         &hand,
         body,
         pose.rotation,
@@ -676,7 +685,7 @@ fn actuated(
             let worst = dirs.iter().map(|d| d.translation_cm).fold(0.0, f64::max);
             outcome(held, Some(worst), dirs, notes)
         }
-        Err(e) => with_mode(sim_failure(SimRule::Strict, e.to_string(), vec![])),
+        Err(e) => with_mode(sim_failure(engine, SimRule::Strict, e.to_string(), vec![])),
     }
 }
 
@@ -691,9 +700,10 @@ fn static_strict(
     let p = ev.protocol;
     let hm = pick(hand, p.sim_hand);
     let sides = drop_params(p.sim, [0.0; 3]).hand_sides;
+    let engine = ev.options.engine;
     let fail = |e: String, dirs| SimOutcome {
         sim_mode: Some("static".into()),
-        ..sim_failure(p.sim, e, dirs)
+        ..sim_failure(engine, p.sim, e, dirs)
     };
     let static_hand = match sim::StaticHand::with_sides(&hm.vertices, &hm.faces, sides) {
         Ok(h) => h,
@@ -702,7 +712,7 @@ fn static_strict(
     let mut dirs = vec![];
     for axis in Axis::ALL {
         let params = drop_params(p.sim, axis.vector(GRAVITY));
-        match sim::drop_test(&static_hand, body, pose.rotation, pose.translation, &params) {
+        match engine.drop_test(&static_hand, body, pose.rotation, pose.translation, &params) {
             Ok(r) => dirs.push(direction(axis, &r)),
             Err(e) => return fail(format!("gravity {}: {e}", axis.name()), dirs),
         }
@@ -710,7 +720,7 @@ fn static_strict(
     let worst = dirs.iter().map(|d| d.translation_cm).fold(0.0, f64::max);
     SimOutcome {
         mode: mode_name(p.sim).into(),
-        engine: ENGINE.into(),
+        engine: engine.label(),
         failed: false,
         error: None,
         displacement_cm: Some(worst),

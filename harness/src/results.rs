@@ -46,7 +46,7 @@ pub struct Figures {
 pub struct SimOutcome {
     /// The protocol's simulation rule: `legacy`, `legacy-from-origin` (`oakink`) or `strict`.
     pub mode: String,
-    /// The physics engine ([`ENGINE`](crate::evaluate::ENGINE)).
+    /// The physics engine and its version (`rapier3d 0.36.1`, `mujoco 3.17.0`).
     pub engine: String,
     /// The simulation could not run or diverged (`sim_failed` in the CSV).
     pub failed: bool,

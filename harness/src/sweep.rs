@@ -133,6 +133,7 @@ struct RawObjects {
 #[serde(deny_unknown_fields)]
 struct RawEval {
     no_sim: Option<bool>,
+    engine: Option<toml::Spanned<String>>,
     hand_model: Option<toml::Spanned<String>>,
     gravity_axis: Option<toml::Spanned<String>>,
     mano_dir: Option<toml::Spanned<String>>,
@@ -360,6 +361,10 @@ impl ConfigText<'_> {
             eval.gravity_axis = Axis::parse(g.get_ref())
                 .map_err(|e| self.at(g.span(), "eval.gravity_axis", e.to_string()))?;
         }
+        if let Some(e) = &raw_eval.engine {
+            eval.engine = sim::engine_named(e.get_ref())
+                .map_err(|err| self.at(e.span(), "eval.engine", err.to_string()))?;
+        }
         if let Some(h) = &raw_eval.hand_model {
             crate::hand::hand_model(h.get_ref())
                 .map_err(|e| self.at(h.span(), "eval.hand_model", e.to_string()))?;
@@ -506,7 +511,7 @@ pub struct CellInputs {
     pub objects: serde_json::Value,
     /// The protocol's name.
     pub protocol: String,
-    /// The evaluation options: `simulate`, `gravity_axis`, `hand_model`, `mano_dir` and
+    /// The evaluation options: `simulate`, `engine`, `gravity_axis`, `hand_model`, `mano_dir` and
     /// the protocol's `decomposition`.
     pub eval: serde_json::Value,
     /// The cell's seed.
@@ -659,6 +664,7 @@ impl Sweep {
             protocol: cell.protocol.name.into(),
             eval: serde_json::json!({
                 "simulate": e.simulate,
+                "engine": e.engine.label(),
                 "gravity_axis": e.gravity_axis.name(),
                 "hand_model": e.hand_model,
                 "mano_dir": e.mano_dir,
@@ -709,7 +715,7 @@ impl Sweep {
         write_record(&cell_file, &record)?;
 
         let outcome = match self.finished_shards(&dir, cell, run.shard)? {
-            Some(shards) => CellOutcome::Merged(pipeline::merge(&shards, &dir)?),
+            Some(shards) => CellOutcome::Merged(pipeline::merge(&shards, &dir, false)?),
             None => {
                 let (objects, _) = self.object_set(cell.objects)?;
                 CellOutcome::Ran(pipeline::run(
@@ -850,6 +856,21 @@ no_sim = true
         assert_eq!(c.cell_name(&cells[7]), "b/prim/grasptta/seed-1");
         assert!(!c.eval.simulate);
         assert!(c.out.ends_with("res"));
+    }
+
+    #[test]
+    fn the_engine_is_read_and_checked() {
+        let c = load(&GOOD.replace("no_sim = true", "engine = \"rapier\"")).unwrap();
+        assert_eq!(c.eval.engine.name(), "rapier3d");
+        let e = load(&GOOD.replace("no_sim = true", "engine = \"bullet\""))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("sweep.toml:15:")
+                && e.contains("`eval.engine`")
+                && e.contains("unknown physics engine `bullet`; choose one of: rapier, mujoco"),
+            "{e}"
+        );
     }
 
     #[test]

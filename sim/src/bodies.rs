@@ -109,6 +109,23 @@ impl ObjectBody {
         &self.shape
     }
 
+    #[cfg_attr(not(feature = "mujoco"), allow(dead_code))]
+    /// Each hull's vertices in the body frame: what another engine builds the body from.
+    pub(crate) fn hull_points(&self) -> Vec<Vec<[f64; 3]>> {
+        let compound = self.shape.as_compound().expect("the object is a compound");
+        compound
+            .shapes()
+            .iter()
+            .filter_map(|(_, s)| s.as_convex_polyhedron())
+            .map(|hull| {
+                hull.points()
+                    .iter()
+                    .map(|p| crate::mesh::to_f64(*p))
+                    .collect()
+            })
+            .collect()
+    }
+
     /// The eight corners of the hulls' bounding box in the body frame (origin at the
     /// vertex mean).
     pub(crate) fn local_corners(&self) -> [Vector; 8] {
@@ -235,10 +252,7 @@ impl StaticHand {
             return false;
         }
         let query = parry3d::bounding_volume::Aabb::new(mins, maxs);
-        let mesh = self
-            .shape
-            .as_trimesh()
-            .expect("the hand is a triangle mesh");
+        let mesh = self.trimesh();
         // Bound to a local: the iterator borrows `query` until it is dropped.
         let hit = mesh.bvh().intersect_aabb(&query).next().is_some();
         hit
@@ -246,5 +260,33 @@ impl StaticHand {
 
     pub(crate) fn shape(&self) -> &SharedShape {
         &self.shape
+    }
+
+    /// The hand's triangle mesh (scene frame).
+    pub(crate) fn trimesh(&self) -> &parry3d::shape::TriMesh {
+        self.shape
+            .as_trimesh()
+            .expect("the hand is a triangle mesh")
+    }
+
+    #[cfg_attr(not(feature = "mujoco"), allow(dead_code))]
+    /// The triangles (scene frame) and whether they push outward only
+    /// ([`HandSides::Outward`]): what another engine builds the hand from.
+    pub(crate) fn triangles(&self) -> (Vec<[f64; 3]>, &[[u32; 3]], HandSides) {
+        let mesh = self
+            .shape
+            .as_trimesh()
+            .expect("the hand is a triangle mesh");
+        let vertices = mesh
+            .vertices()
+            .iter()
+            .map(|p| crate::mesh::to_f64(*p))
+            .collect();
+        let sides = if mesh.flags().contains(TriMeshFlags::ORIENTED) {
+            HandSides::Outward
+        } else {
+            HandSides::TwoSided
+        };
+        (vertices, mesh.indices(), sides)
     }
 }

@@ -139,7 +139,7 @@ impl DropParams {
         }
     }
 
-    fn validate(&self) -> Result<(), SimError> {
+    pub(crate) fn validate(&self) -> Result<(), SimError> {
         let bad = |what: String| Err(SimError::InvalidInput(what));
         // rapier runs in f32: a value finite in f64 may not be in f32.
         let finite = |x: f64| (x as f32).is_finite();
@@ -265,16 +265,14 @@ pub(crate) fn euler_fall(dt: f64, steps: u32, substeps: u32) -> f64 {
 /// Contacts are predicted this far ahead (rapier's prediction distance, 2 mm, with room).
 const TOUCH_MARGIN_M: f32 = 5e-3;
 
-/// The outcome without stepping a world, when no hand triangle comes near the box the
-/// object sweeps while it falls freely for the whole test: it then falls exactly
-/// [`free_fall_m`] along gravity and does not turn. Most grasps that miss the object
-/// end here, in microseconds instead of a simulation.
-fn untouched_fall(
-    hand: &StaticHand,
+/// The box (scene frame, with a margin for contacts ahead) that the object sweeps
+/// while it falls freely for the whole test from `pose`, and that free fall's result:
+/// it falls exactly [`free_fall_m`] along gravity and does not turn.
+pub(crate) fn swept_box(
     object: &ObjectBody,
     pose: Pose,
     params: &DropParams,
-) -> Option<DropResult> {
+) -> ((Vector, Vector), DropResult) {
     let corners = object.local_corners().map(|c| pose * c);
     let (mut mins, mut maxs) = (
         Vector::splat(f32::INFINITY),
@@ -298,16 +296,29 @@ fn untouched_fall(
         (dir[2] * fall) as f32,
     );
     let margin = Vector::splat(TOUCH_MARGIN_M);
-    let swept_min = mins.min(mins + shift) - margin;
-    let swept_max = maxs.max(maxs + shift) + margin;
-    if hand.may_touch(swept_min, swept_max) {
-        return None;
-    }
-    Some(DropResult {
+    let swept = (
+        mins.min(mins + shift) - margin,
+        maxs.max(maxs + shift) + margin,
+    );
+    let free = DropResult {
         translation_m: fall,
         rotation_rad: 0.0,
         final_offset: dir.map(|c| c * fall),
-    })
+    };
+    (swept, free)
+}
+
+/// The outcome without stepping a world, when no hand triangle comes near the box the
+/// object sweeps while it falls freely for the whole test ([`swept_box`]). Most grasps
+/// that miss the object end here, in microseconds instead of a simulation.
+pub(crate) fn untouched_fall(
+    hand: &StaticHand,
+    object: &ObjectBody,
+    pose: Pose,
+    params: &DropParams,
+) -> Option<DropResult> {
+    let ((mins, maxs), free) = swept_box(object, pose, params);
+    (!hand.may_touch(mins, maxs)).then_some(free)
 }
 
 /// Steps the world, failing at the first step where rapier had to quarantine a body

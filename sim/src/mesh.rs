@@ -46,3 +46,9 @@ pub(crate) fn to_parry(
         .collect();
     Ok((points, faces.to_vec()))
 }
+
+#[cfg_attr(not(feature = "mujoco"), allow(dead_code))]
+/// A rapier point as f64 coordinates.
+pub(crate) fn to_f64(p: Vector) -> [f64; 3] {
+    [f64::from(p.x), f64::from(p.y), f64::from(p.z)]
+}

@@ -99,7 +99,7 @@ impl SqueezeParams {
         }
     }
 
-    fn validate(&self) -> Result<(), SimError> {
+    pub(crate) fn validate(&self) -> Result<(), SimError> {
         let positive = [
             self.dt,
             self.gravity,
@@ -148,7 +148,7 @@ impl SqueezeParams {
         self.gravity * euler_fall(self.dt, self.steps(self.hold_s), self.substeps)
     }
 
-    fn steps(&self, seconds: f64) -> u32 {
+    pub(crate) fn steps(&self, seconds: f64) -> u32 {
         (seconds / self.dt).round() as u32
     }
 }
@@ -191,14 +191,7 @@ pub fn squeeze_test(
     directions: &[[f64; 3]],
 ) -> Result<SqueezeResult, SimError> {
     params.validate()?;
-    for d in directions {
-        let n = d.iter().map(|c| c * c).sum::<f64>().sqrt();
-        if !((n - 1.0).abs() < 1e-6) {
-            return Err(SimError::InvalidInput(format!(
-                "force direction {d:?} is not a unit vector"
-            )));
-        }
-    }
+    check_directions(directions)?;
     let start = body_pose(object, object_rotation, object_translation)?;
     let mut scene = Scene::new(hand, object, start, params);
     let local_com = scene.world.bodies[scene.object].local_center_of_mass();
@@ -256,6 +249,19 @@ pub fn squeeze_test(
         from_settled,
         free_from_s: free_from,
     })
+}
+
+/// Every force direction must be a unit vector.
+pub(crate) fn check_directions(directions: &[[f64; 3]]) -> Result<(), SimError> {
+    for d in directions {
+        let n = d.iter().map(|c| c * c).sum::<f64>().sqrt();
+        if !((n - 1.0).abs() < 1e-6) {
+            return Err(SimError::InvalidInput(format!(
+                "force direction {d:?} is not a unit vector"
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// A world with the hand and the object, and the handles the schedule drives.
@@ -364,12 +370,7 @@ impl Scene {
                 .collision_groups(groups(OBJECT, HAND)),
             Some(body),
         );
-        let com = world.bodies[body].local_center_of_mass();
-        let radius = object
-            .local_corners()
-            .iter()
-            .map(|c| (*c - com).length())
-            .fold(0.0, f32::max);
+        let radius = bounding_radius(object, world.bodies[body].local_center_of_mass());
         Self {
             world,
             object: body,
@@ -429,25 +430,14 @@ impl Scene {
     /// clear of every link's box (with a margin): then nothing can touch it again.
     fn in_free_flight(&self, params: &SqueezeParams, accel: Vector, steps_left: u32) -> bool {
         let body = &self.world.bodies[self.object];
-        let c = body.center_of_mass();
-        let end = free_flight(c, body.linvel(), accel, params, steps_left);
-        // The path is a parabola: its box is that of its ends and its extreme points.
-        let t_total = steps_left as f32 * params.dt as f32;
-        let mut lo = c.min(end);
-        let mut hi = c.max(end);
-        for axis in 0..3 {
-            let (v, a) = (body.linvel()[axis], accel[axis]);
-            if a != 0.0 {
-                let t = -v / a;
-                if t > 0.0 && t < t_total {
-                    let x = c[axis] + v * t + 0.5 * a * t * t;
-                    lo[axis] = lo[axis].min(x);
-                    hi[axis] = hi[axis].max(x);
-                }
-            }
-        }
-        let grow = Vector::splat(self.radius + NEAR_HAND_M);
-        let (lo, hi) = (lo - grow, hi + grow);
+        let (lo, hi) = flight_box(
+            body.center_of_mass(),
+            body.linvel(),
+            accel,
+            params,
+            steps_left,
+            self.radius,
+        );
         self.links.iter().all(|&h| {
             self.world.bodies[h].colliders().iter().all(|&ch| {
                 let b = self.world.colliders[ch].compute_aabb();
@@ -456,17 +446,77 @@ impl Scene {
         })
     }
 
-    /// The object's pose after flying freely for `steps` more steps: the integrator's
-    /// own recurrence for the translation, a constant angular velocity for the rotation.
+    /// The object's pose after flying freely for `steps` more steps.
     fn fly(&self, params: &SqueezeParams, accel: Vector, steps: u32) -> Pose {
         let body = &self.world.bodies[self.object];
-        let dt = params.dt as f32;
-        let com = free_flight(body.center_of_mass(), body.linvel(), accel, params, steps);
-        let turn = rapier3d::math::Rotation::from_scaled_axis(body.angvel() * (dt * steps as f32));
-        let rotation = (turn * body.position().rotation).normalize();
-        let local_com = body.local_center_of_mass();
-        Pose::from_parts(com - rotation * local_com, rotation)
+        flown(
+            *body.position(),
+            body.local_center_of_mass(),
+            [body.linvel(), body.angvel()],
+            accel,
+            params,
+            steps,
+        )
     }
+}
+
+/// The box that the object's centre of mass, at `c` with velocity `v`, sweeps flying
+/// freely under `accel` for `steps` steps, grown by the object's bounding `radius` and
+/// a margin (m): a link outside it cannot touch the object again. The path is a
+/// parabola: its box is that of its ends and its extreme points.
+pub(crate) fn flight_box(
+    c: Vector,
+    v: Vector,
+    accel: Vector,
+    params: &SqueezeParams,
+    steps: u32,
+    radius: f32,
+) -> (Vector, Vector) {
+    let end = free_flight(c, v, accel, params, steps);
+    let t_total = steps as f32 * params.dt as f32;
+    let mut lo = c.min(end);
+    let mut hi = c.max(end);
+    for axis in 0..3 {
+        let (v, a) = (v[axis], accel[axis]);
+        if a != 0.0 {
+            let t = -v / a;
+            if t > 0.0 && t < t_total {
+                let x = c[axis] + v * t + 0.5 * a * t * t;
+                lo[axis] = lo[axis].min(x);
+                hi[axis] = hi[axis].max(x);
+            }
+        }
+    }
+    let grow = Vector::splat(radius + NEAR_HAND_M);
+    (lo - grow, hi + grow)
+}
+
+/// The pose of a body at `pose` (centre of mass `local_com`, body frame) with linear and
+/// angular velocity `velocity` (world frame) after flying freely for `steps` more
+/// steps: the integrator's own recurrence for the translation, a constant angular
+/// velocity for the rotation.
+pub(crate) fn flown(
+    pose: Pose,
+    local_com: Vector,
+    velocity: [Vector; 2],
+    accel: Vector,
+    params: &SqueezeParams,
+    steps: u32,
+) -> Pose {
+    let dt = params.dt as f32;
+    let com = free_flight(pose * local_com, velocity[0], accel, params, steps);
+    let turn = rapier3d::math::Rotation::from_scaled_axis(velocity[1] * (dt * steps as f32));
+    let rotation = (turn * pose.rotation).normalize();
+    Pose::from_parts(com - rotation * local_com, rotation)
+}
+
+/// The object's bounding radius about its centre of mass `com` (body frame).
+pub(crate) fn bounding_radius(object: &ObjectBody, com: Vector) -> f32 {
+    object
+        .local_corners()
+        .iter()
+        .map(|c| (*c - com).length())
+        .fold(0.0, f32::max)
 }
 
 /// The joint's turning axes with their index in [`JointSpec`]'s per-axis fields.

@@ -2,6 +2,7 @@
 
 mod cli;
 mod data;
+mod engines;
 mod generate;
 mod hand_export;
 mod html_browser;

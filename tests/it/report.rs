@@ -113,14 +113,15 @@ fn demo_results_in_every_format() {
             .all(|r| &r[col("graspbench_version")] == env!("CARGO_PKG_VERSION")));
     }
 
-    // Markdown: a table per protocol, caption with protocol and version, units and
+    // Markdown: a table per protocol, caption with protocol, version and engine, units and
     // arrows in the header, the best wrap/deep/touch/miss mean in bold.
     let md = report("md");
     for protocol in ["strict", "grasptta"] {
         assert!(
             md.contains(&format!(
-                "Protocol `{protocol}` (graspbench {})",
-                env!("CARGO_PKG_VERSION")
+                "Protocol `{protocol}` (graspbench {}, drop tests in rapier3d {})",
+                env!("CARGO_PKG_VERSION"),
+                sim::RAPIER_VERSION
             )),
             "{md}"
         );

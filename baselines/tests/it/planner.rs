@@ -301,6 +301,12 @@ fn measure_protocols_on_primitives() {
 /// (fingers through its handle) does, 1 of the 7 held.
 #[test]
 fn strict_drops_held_grasps_backed_away_or_opened() {
+    for engine in sim::built_engines() {
+        backed_away_or_opened_drop(engine);
+    }
+}
+
+fn backed_away_or_opened_drop(engine: &'static dyn sim::Engine) {
     use harness::evaluate::{EvalOptions, Evaluator};
     use harness::hand::HandContext;
     use harness::pose::Pose;
@@ -310,7 +316,10 @@ fn strict_drops_held_grasps_backed_away_or_opened() {
     let ev = Evaluator::new(
         &set,
         strict,
-        EvalOptions::default(),
+        EvalOptions {
+            engine,
+            ..EvalOptions::default()
+        },
         sim::DecompositionCache::disabled(),
         &warn,
     );
@@ -336,7 +345,12 @@ fn strict_drops_held_grasps_backed_away_or_opened() {
             let mut opened = rec.clone();
             opened.hand.hand_pose = Some(vec![0.0; 45]);
             opened.hand.flat_hand_mean = Some(true);
-            assert!(!held(&opened), "{}: held with its fingers flat", rec.id);
+            assert!(
+                !held(&opened),
+                "{}: {}: held with its fingers flat",
+                engine.name(),
+                rec.id
+            );
 
             let mut away = rec.clone();
             let r = Pose::rotation_from_axis_angle(
@@ -356,18 +370,39 @@ fn strict_drops_held_grasps_backed_away_or_opened() {
             let still_held = held(&away);
             if gap > 0.0 {
                 n_clear += 1;
-                assert!(!still_held, "{}: held 2 cm away, {gap} m clear", rec.id);
+                assert!(
+                    !still_held,
+                    "{}: {}: held 2 cm away, {gap} m clear",
+                    engine.name(),
+                    rec.id
+                );
             } else if still_held {
                 n_hooked += 1;
             }
         }
     }
-    // Enough held grasps to test on (7 of the 10 when measured), most of them clear of
-    // the object once backed away, and few hooks.
-    assert!(n_held >= 5, "only {n_held} of 10 held");
+    // Enough held grasps to test on, most of them clear of the object once backed away,
+    // and few hooks. How many of the 10 hold depends on the engine (measured: rapier 7,
+    // MuJoCo 3, which pushes out the grasps whose link hulls start millimetres inside
+    // the object: docs/protocols.md, Engines); the checks above hold on each.
+    let (min_held, min_clear) = if engine.name() == "mujoco" {
+        (2, 1)
+    } else {
+        (5, 3)
+    };
     assert!(
-        n_clear >= 3,
-        "{n_clear} backed-away hands clear of the object"
+        n_held >= min_held,
+        "{}: only {n_held} of 10 held",
+        engine.name()
     );
-    assert!(n_hooked <= 1, "{n_hooked} of {n_held} still held 2 cm back");
+    assert!(
+        n_clear >= min_clear,
+        "{}: {n_clear} backed-away hands clear of the object",
+        engine.name()
+    );
+    assert!(
+        n_hooked <= 1,
+        "{}: {n_hooked} of {n_held} still held 2 cm back",
+        engine.name()
+    );
 }

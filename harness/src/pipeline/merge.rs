@@ -14,7 +14,7 @@ use super::*;
 /// Joins the results folders of shards 1/N..N/N of one run into `out_dir`, with exactly
 /// the bytes that one unsharded run writes: results in input order, the CSV, the run
 /// record and the summary (recomputed over all grasps; nothing is rescored).
-pub fn merge(shard_dirs: &[PathBuf], out_dir: &Path) -> Result<RunReport> {
+pub fn merge(shard_dirs: &[PathBuf], out_dir: &Path, allow_engine_mix: bool) -> Result<RunReport> {
     struct Part {
         config: RunConfig,
         summary: RunSummary,
@@ -90,8 +90,20 @@ pub fn merge(shard_dirs: &[PathBuf], out_dir: &Path) -> Result<RunReport> {
                 ),
             ));
         }
+        if p.config.engine != first.config.engine && !allow_engine_mix {
+            return Err(Error::file(
+                dir,
+                format!(
+                    "was simulated with {} but {} with {}; results of different engines are not merged unless asked (--allow-engine-mix): a verdict should not hinge on a mix of contact models",
+                    p.config.engine,
+                    shard_dirs[0].display(),
+                    first.config.engine
+                ),
+            ));
+        }
         let whole = |c: &RunConfig| RunConfig {
             shard: None,
+            engine: String::new(),
             ..c.clone()
         };
         if s.count != count || whole(&p.config) != whole(&first.config) {
@@ -119,8 +131,17 @@ pub fn merge(shard_dirs: &[PathBuf], out_dir: &Path) -> Result<RunReport> {
     lines.sort_by_key(|(line, _, _)| *line);
     std::fs::create_dir_all(out_dir)
         .map_err(|e| Error::file(out_dir, format!("cannot create the output folder: {e}")))?;
+    // Shards of several engines (--allow-engine-mix): every engine, in shard order.
+    let mut engines: Vec<&str> = Vec::new();
+    for p in &parts {
+        if !engines.contains(&p.config.engine.as_str()) {
+            engines.push(&p.config.engine);
+        }
+    }
+    let engine = engines.join(" + ");
     let config = RunConfig {
         shard: None,
+        engine: engine.clone(),
         ..first.config.clone()
     };
     write_atomic(
@@ -135,7 +156,12 @@ pub fn merge(shard_dirs: &[PathBuf], out_dir: &Path) -> Result<RunReport> {
     write_atomic(&out_dir.join(JSONL_FILE), jsonl.as_bytes())?;
     let results: Vec<GraspResult> = lines.into_iter().map(|(_, _, r)| light(r)).collect();
     rewrite_csv(&out_dir.join(CSV_FILE), &results)?;
+    let mut simulation = first.summary.simulation.clone();
+    if let Some(section) = simulation.as_object_mut() {
+        section.insert("engine".into(), engine.into());
+    }
     let summary = RunSummary {
+        simulation,
         n_grasps: results.len(),
         n_failed: results.iter().filter(|r| !r.is_ok()).count(),
         methods: summarize(&results),

@@ -71,6 +71,10 @@ pub struct RunConfig {
     pub grasps_sha256: String,
     /// Whether drop tests ran (`false`: `--no-sim`).
     pub simulate: bool,
+    /// The drop tests' engine and its version; `none` when no drop test ran (runs
+    /// written before engines could be chosen: `rapier3d`).
+    #[serde(default = "first_engine")]
+    pub engine: String,
     /// The legacy drop test's gravity axis in the grasp frame, e.g. `+y`.
     pub gravity_axis: String,
     /// The `--hand-model` override; `None`: each record's own `hand.model`.
@@ -82,6 +86,11 @@ pub struct RunConfig {
     /// `K/N` for one share of the grasps; absent for a whole run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shard: Option<String>,
+}
+
+/// The engine of runs written before `--engine`.
+fn first_engine() -> String {
+    "rapier3d".into()
 }
 
 /// What a run read: `summary.json`'s `inputs` (fields in the order the file has them).

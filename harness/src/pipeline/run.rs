@@ -9,7 +9,7 @@ use std::path::Path;
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::evaluate::{EvalOptions, Evaluator, ENGINE};
+use crate::evaluate::{EvalOptions, Evaluator};
 use crate::grasp::{GraspLine, GraspReader};
 use crate::hand::HandContext;
 use crate::objects::ObjectSet;
@@ -43,6 +43,11 @@ pub fn run(
         objects: objects.source.clone(),
         grasps_sha256,
         simulate: options.simulate,
+        engine: if options.simulate && protocol.sim != crate::protocol::SimRule::None {
+            options.engine.label()
+        } else {
+            "none".into()
+        },
         gravity_axis: options.gravity_axis.name(),
         hand_model: options.hand_model.clone(),
         mano_dir: options.mano_dir.clone(),
@@ -162,7 +167,7 @@ pub fn run(
         units: units(),
         simulation: if options.simulate && protocol.sim != crate::protocol::SimRule::None {
             serde_json::json!({
-                "engine": ENGINE,
+                "engine": options.engine.label(),
                 "mode": protocol.sim,
                 "gravity_axis": if protocol.sim != crate::protocol::SimRule::Strict { options.gravity_axis.name() } else { "all six".into() },
                 "parameters": match protocol.sim {

@@ -104,13 +104,17 @@ fn oakink_displacement_counts_the_initial_offset() {
 
 /// The demo's records on the primitives, scored under `strict` with the articulated hand.
 fn actuated_demo(
+    engine: &'static dyn sim::Engine,
     edit: impl Fn(&mut harness::grasp::GraspRecord),
 ) -> Vec<(String, harness::results::Figures)> {
     use harness::evaluate::{EvalOptions, Evaluator};
     let dir = tempfile::tempdir().unwrap();
     let set = harness::objects::ObjectSet::primitives();
     let path = harness::demo::write_demo_grasps(&set, dir.path()).unwrap();
-    let opts = EvalOptions::default();
+    let opts = EvalOptions {
+        engine,
+        ..EvalOptions::default()
+    };
     let warn = |_: String| {};
     let strict = harness::protocol::by_name("strict").unwrap();
     let ev = Evaluator::new(
@@ -139,38 +143,43 @@ fn the_articulated_hand_gates_deep_grasps_and_drops_hands_that_do_not_grip() {
     // Pushed 12 mm further along the palm normal (+y), every grasp is deeper than the
     // 1 cm gate; touching (a flat hand 1 mm short, which cannot squeeze) and missing
     // (2 cm short) hands never hold.
-    for (method, f) in actuated_demo(|r| {
-        if r.method == "wrap" {
-            r.hand.transl.as_mut().unwrap()[1] += 0.012;
-        }
-    }) {
-        let sim = f.sim.as_ref().unwrap();
-        assert_eq!(sim.sim_mode.as_deref(), Some("actuated"));
-        match method.as_str() {
-            "wrap" => {
-                assert!(f.max_depth_cm > 1.0, "{f:?}");
-                assert_eq!(sim.success, Some(false));
-                assert!(sim.directions.is_empty());
-                assert!(
-                    sim.sim_status.as_deref().unwrap().starts_with("gated"),
-                    "{sim:?}"
-                );
-                // Counted as dropped: the free flight of a 0.5 s hold, 120 steps of
-                // 1/240 s in two substeps each (semi-implicit Euler: g h^2 N (N + 1) / 2).
-                let flight = 9.8 * (1.0f64 / 480.0).powi(2) * 240.0 * 241.0 / 2.0 * 100.0;
-                assert!((f.displacement_cm.unwrap() - flight).abs() < 1e-9, "{f:?}");
+    for engine in sim::built_engines() {
+        for (method, f) in actuated_demo(engine, |r| {
+            if r.method == "wrap" {
+                r.hand.transl.as_mut().unwrap()[1] += 0.012;
             }
-            "touch" | "miss" => {
-                assert!(f.max_depth_cm < 1.0);
-                assert_eq!(sim.success, Some(false), "{method}: {sim:?}");
-                assert_eq!(sim.directions.len(), 6);
+        }) {
+            let sim = f.sim.as_ref().unwrap();
+            assert_eq!(sim.sim_mode.as_deref(), Some("actuated"));
+            assert_eq!(sim.engine, engine.label());
+            match method.as_str() {
+                "wrap" => {
+                    assert!(f.max_depth_cm > 1.0, "{f:?}");
+                    assert_eq!(sim.success, Some(false));
+                    assert!(sim.directions.is_empty());
+                    assert!(
+                        sim.sim_status.as_deref().unwrap().starts_with("gated"),
+                        "{sim:?}"
+                    );
+                    // Counted as dropped: the free flight of a 0.5 s hold, 120 steps of
+                    // 1/240 s in two substeps each (semi-implicit Euler: g h^2 N (N + 1) / 2).
+                    let flight = 9.8 * (1.0f64 / 480.0).powi(2) * 240.0 * 241.0 / 2.0 * 100.0;
+                    assert!((f.displacement_cm.unwrap() - flight).abs() < 1e-9, "{f:?}");
+                }
+                "touch" | "miss" => {
+                    assert!(f.max_depth_cm < 1.0);
+                    assert_eq!(sim.success, Some(false), "{method}: {sim:?}");
+                    assert_eq!(sim.directions.len(), 6);
+                }
+                _ => {}
             }
-            _ => {}
         }
     }
 }
 
 #[test]
 fn the_articulated_hand_gives_the_same_bits_twice() {
-    assert_eq!(actuated_demo(|_| {}), actuated_demo(|_| {}));
+    for engine in sim::built_engines() {
+        assert_eq!(actuated_demo(engine, |_| {}), actuated_demo(engine, |_| {}));
+    }
 }

@@ -25,6 +25,9 @@ pub use self::markdown::Markdown;
 #[derive(Clone, Debug, Serialize)]
 pub struct Table {
     pub protocol: String,
+    /// The drop tests' engine and its version; `None` when the runs simulated nothing.
+    /// Runs of different engines get different tables.
+    pub engine: Option<String>,
     /// graspbench versions that produced the rows (one, unless results are mixed).
     pub versions: Vec<String>,
     #[serde(serialize_with = "column_keys")]
@@ -58,8 +61,13 @@ impl Table {
         } else {
             ""
         };
+        let engine = self
+            .engine
+            .as_ref()
+            .map(|e| format!(", drop tests in {e}"))
+            .unwrap_or_default();
         format!(
-            "Protocol `{}` (graspbench {}): mean over grasps{diversity}; n = grasps scored, failed = grasps that could not be.",
+            "Protocol `{}` (graspbench {}{engine}): mean over grasps{diversity}; n = grasps scored, failed = grasps that could not be.",
             self.protocol,
             self.versions.join(", ")
         )
@@ -84,7 +92,7 @@ pub fn mean_text(cell: &Option<Stats>, column: &Figure) -> String {
         .unwrap_or_else(|| "-".into())
 }
 
-/// Tables of runs given with their object-set names, one per protocol in the order
+/// Tables of runs given with their object-set names, one per protocol (and engine) in the order
 /// first seen; rows in the order given, methods by name within a run.
 pub fn tables(runs: &[(&str, &RunSummary)]) -> Vec<Table> {
     let mut out: Vec<Table> = Vec::new();
@@ -95,11 +103,20 @@ pub fn tables(runs: &[(&str, &RunSummary)]) -> Vec<Table> {
             .and_then(|v| v.as_str())
             .unwrap_or("?")
             .to_string();
-        let t = match out.iter().position(|t| t.protocol == protocol) {
+        let engine = s
+            .simulation
+            .get("engine")
+            .and_then(|v| v.as_str())
+            .map(str::to_string);
+        let t = match out
+            .iter()
+            .position(|t| t.protocol == protocol && t.engine == engine)
+        {
             Some(i) => &mut out[i],
             None => {
                 out.push(Table {
                     protocol,
+                    engine,
                     versions: vec![],
                     columns: vec![],
                     rows: vec![],

@@ -265,7 +265,19 @@ fn protocol_version(definition: &serde_json::Value) -> u64 {
         .unwrap_or(1)
 }
 
-fn check_protocols(baseline: &[Results], current: &[Results]) -> Result<()> {
+/// The engine a run's drop tests used (`None`: no drop test ran).
+fn engine(r: &Results) -> Option<&str> {
+    r.summary
+        .simulation
+        .get("engine")
+        .and_then(serde_json::Value::as_str)
+}
+
+fn check_protocols(
+    baseline: &[Results],
+    current: &[Results],
+    allow_engine_mix: bool,
+) -> Result<()> {
     let by_set = |side: &[Results]| {
         let mut m: BTreeMap<String, Vec<usize>> = BTreeMap::new();
         for (i, r) in side.iter().enumerate() {
@@ -300,6 +312,16 @@ fn check_protocols(baseline: &[Results], current: &[Results]) -> Result<()> {
         }
         for x in &b {
             for y in c.iter().filter(|y| y.protocol() == x.protocol()) {
+                if let (Some(ex), Some(ey)) = (engine(x), engine(y)) {
+                    if ex != ey && !allow_engine_mix {
+                        bail!(
+                            "engine mismatch: `{}` was simulated with {ex} in baseline {} and with {ey} in current {}; a verdict should not hinge on a change of contact model: rescore with the same engine (eval --engine), or pass --allow-engine-mix",
+                            x.protocol(),
+                            x.dir.display(),
+                            y.dir.display(),
+                        );
+                    }
+                }
                 let (dx, dy) = (definition(x), definition(y));
                 let (vx, vy) = (protocol_version(&dx), protocol_version(&dy));
                 if vx != vy {
@@ -337,7 +359,18 @@ fn check_protocols(baseline: &[Results], current: &[Results]) -> Result<()> {
 /// Compares every (protocol, object set, method) cell and figure of `baseline` with
 /// `current`. See the module documentation for matching, statistics and verdicts.
 pub fn compare(baseline: &[Results], current: &[Results], tol: &Tolerance) -> Result<Verdicts> {
-    check_protocols(baseline, current)?;
+    compare_engines(baseline, current, tol, false)
+}
+
+/// [`compare`], and with `allow_engine_mix` also runs whose drop tests used different
+/// physics engines (refused otherwise).
+pub fn compare_engines(
+    baseline: &[Results],
+    current: &[Results],
+    tol: &Tolerance,
+    allow_engine_mix: bool,
+) -> Result<Verdicts> {
+    check_protocols(baseline, current, allow_engine_mix)?;
     let b_cells = cells(baseline, "baseline")?;
     let c_cells = cells(current, "current")?;
     let keys: BTreeSet<&Key> = b_cells.keys().chain(c_cells.keys()).collect();

@@ -76,38 +76,53 @@ fn free_fall_does_not_depend_on_the_placement() {
 }
 
 /// The legacy drop of the 4 x 6 x 8 cm box along +y, beside or above a static slab.
-fn legacy_drop_near(slab_centre: [f64; 3], slab_half: [f64; 3]) -> sim::DropResult {
+fn legacy_drop_near(
+    engine: &dyn sim::Engine,
+    slab_centre: [f64; 3],
+    slab_half: [f64; 3],
+) -> sim::DropResult {
     let object = object(&cuboid([0.0, 0.0, 0.0], [0.02, 0.03, 0.04]));
     let (v, f) = cuboid(slab_centre, slab_half);
     let hand = StaticHand::new(&v, &f).unwrap();
-    drop_test(
-        &hand,
-        &object,
-        IDENTITY,
-        [0.0; 3],
-        &DropParams::legacy([0.0, 9.8, 0.0]),
-    )
-    .unwrap()
+    engine
+        .drop_test(
+            &hand,
+            &object,
+            IDENTITY,
+            [0.0; 3],
+            &DropParams::legacy([0.0, 9.8, 0.0]),
+        )
+        .unwrap()
 }
 
 #[test]
 fn a_simulated_fall_past_the_hand_equals_the_shortcut() {
     // A wall 3 mm beside the box, along the whole fall: inside the 5 mm margin of the
-    // swept box, so the world is stepped, and the box never touches it.
-    let r = legacy_drop_near([0.024, 0.05, 0.0], [0.001, 0.15, 0.06]);
+    // swept box, so the world is stepped, and the box never touches it: 35 steps of
+    // semi-implicit Euler, 10.72 cm, on every engine.
     let expected = free_fall(9.8, 1.0 / 240.0, 35);
     assert!((sim::free_fall_m(&DropParams::legacy([0.0, 9.8, 0.0])) - expected).abs() < 1e-12);
-    assert!((r.translation_m - expected).abs() < 1e-6, "{r:?}");
-    assert!(r.rotation_rad < 1e-6, "{r:?}");
+    for e in engines() {
+        let r = legacy_drop_near(e, [0.024, 0.05, 0.0], [0.001, 0.15, 0.06]);
+        assert!(
+            (r.translation_m - expected).abs() < 1e-6,
+            "{}: {r:?}",
+            e.name()
+        );
+        assert!(r.rotation_rad < 1e-6, "{}: {r:?}", e.name());
+    }
 }
 
 #[test]
 fn a_hand_in_the_fall_path_is_simulated() {
     // A floor 1 cm below the box: the box lands on it and stops about 1 cm down.
-    let r = legacy_drop_near([0.0, 0.041, 0.0], [0.05, 0.001, 0.05]);
-    assert!(
-        (r.translation_m - 0.01).abs() < 3e-3,
-        "{r:?} (free fall would be {})",
-        free_fall(9.8, 1.0 / 240.0, 35)
-    );
+    for e in engines() {
+        let r = legacy_drop_near(e, [0.0, 0.041, 0.0], [0.05, 0.001, 0.05]);
+        assert!(
+            (r.translation_m - 0.01).abs() < 3e-3,
+            "{}: {r:?} (free fall would be {})",
+            e.name(),
+            free_fall(9.8, 1.0 / 240.0, 35)
+        );
+    }
 }

@@ -3,9 +3,7 @@
 
 use crate::common;
 use common::*;
-use sim::{
-    decompose, drop_test, DecompositionParams, DropParams, DropResult, ObjectBody, StaticHand,
-};
+use sim::{decompose, DecompositionParams, DropParams, DropResult, ObjectBody, StaticHand};
 
 const HALF: f64 = 0.02; // the object: a 4 cm cube at the origin
 const SLAB: [f64; 3] = [0.01, 0.04, 0.04]; // slab half extents: 2 cm thick, wider than the cube
@@ -23,20 +21,26 @@ fn slabs(both: bool, depth: f64) -> StaticHand {
     StaticHand::new(&v, &f).unwrap()
 }
 
-fn drop_cube(hand: &StaticHand, params: &DropParams) -> DropResult {
+fn drop_cube(engine: &dyn sim::Engine, hand: &StaticHand, params: &DropParams) -> DropResult {
     let cube = object(&cuboid([0.0; 3], [HALF; 3]));
-    drop_test(hand, &cube, IDENTITY, [0.0; 3], params).unwrap()
+    engine
+        .drop_test(hand, &cube, IDENTITY, [0.0; 3], params)
+        .unwrap()
 }
 
 #[test]
 fn a_pinched_box_is_held() {
     for depth in [0.001, 0.002] {
         let hand = slabs(true, depth);
-        for params in [DropParams::legacy(DOWN), DropParams::strict(DOWN)] {
-            let r = drop_cube(&hand, &params);
+        for (e, params) in engines()
+            .into_iter()
+            .flat_map(|e| [(e, DropParams::legacy(DOWN)), (e, DropParams::strict(DOWN))])
+        {
+            let r = drop_cube(e, &hand, &params);
             assert!(
                 r.translation_m < 0.02,
-                "depth {depth}, {} steps: {r:?}",
+                "{}: depth {depth}, {} steps: {r:?}",
+                e.name(),
                 params.steps
             );
         }
@@ -47,12 +51,48 @@ fn a_pinched_box_is_held() {
 fn a_box_against_one_slab_drops() {
     for depth in [0.001, 0.002] {
         let hand = slabs(false, depth);
-        let legacy = drop_cube(&hand, &DropParams::legacy(DOWN));
-        // Close to the 0.107 m of a free fall, less what the slab's push-out costs.
-        assert!(legacy.translation_m > 0.05, "depth {depth}: {legacy:?}");
-        let strict = drop_cube(&hand, &DropParams::strict(DOWN));
-        assert!(strict.translation_m > 1.0, "depth {depth}: {strict:?}");
-        assert!(strict.rotation_rad > 0.0 && strict.rotation_rad <= std::f64::consts::PI);
+        for e in engines() {
+            let legacy = drop_cube(e, &hand, &DropParams::legacy(DOWN));
+            // Close to the 0.107 m of a free fall, less what the slab's push-out costs.
+            let name = e.name();
+            assert!(
+                legacy.translation_m > 0.05,
+                "{name}: depth {depth}: {legacy:?}"
+            );
+            let strict = drop_cube(e, &hand, &DropParams::strict(DOWN));
+            assert!(
+                strict.translation_m > 1.0,
+                "{name}: depth {depth}: {strict:?}"
+            );
+            assert!(strict.rotation_rad > 0.0 && strict.rotation_rad <= std::f64::consts::PI);
+        }
+    }
+}
+
+#[test]
+fn a_box_on_a_floor_stays_put() {
+    // The 4 cm cube resting on a floor (a static mesh) under both drop tests, on every
+    // engine: it neither sinks nor slides nor tips.
+    let cube = object(&cuboid([0.0; 3], [HALF; 3]));
+    let (v, f) = cuboid([0.0, 0.0, -HALF - 0.01], [0.1, 0.1, 0.01]);
+    let floor = StaticHand::new(&v, &f).unwrap();
+    for e in engines() {
+        for params in [DropParams::legacy(DOWN), DropParams::strict(DOWN)] {
+            let r = e
+                .drop_test(&floor, &cube, IDENTITY, [0.0; 3], &params)
+                .unwrap();
+            let name = e.name();
+            assert!(
+                r.translation_m < 1e-3,
+                "{name}, {} steps: {r:?}",
+                params.steps
+            );
+            assert!(
+                r.rotation_rad < 1e-3,
+                "{name}, {} steps: {r:?}",
+                params.steps
+            );
+        }
     }
 }
 
@@ -75,19 +115,32 @@ fn a_ball_on_a_floor_stays_put() {
     let ball = ObjectBody::new(&decomp, vertex_mean(&ball.0), None).unwrap();
     let (v, f) = cuboid([0.0, 0.0, bottom - 0.01], [0.1, 0.1, 0.01]);
     let floor = StaticHand::new(&v, &f).unwrap();
-    // strict: rapier's stiff contact settles by a fraction of a millimetre.
-    let r = drop_test(&floor, &ball, IDENTITY, [0.0; 3], &DropParams::strict(DOWN)).unwrap();
-    assert!(r.translation_m < 5e-4, "{r:?}");
-    assert!(r.rotation_rad < 1e-3, "{r:?}");
-    // legacy: the contact is a critically damped spring of `contact_hz` (bullet's ERP
-    // 0.2): the ball sags by its static deflection g / omega^2 (0.68 mm) and stays.
-    let legacy = DropParams::legacy(DOWN);
-    let r = drop_test(&floor, &ball, IDENTITY, [0.0; 3], &legacy).unwrap();
-    let omega = 2.0 * std::f64::consts::PI * legacy.contact_hz;
-    let sag = 9.8 / (omega * omega);
-    assert!(
-        (r.translation_m - sag).abs() < 1.5e-4,
-        "{r:?} vs a sag of {sag} m"
-    );
-    assert!(r.rotation_rad < 1e-3, "{r:?}");
+    // rapier only: this hull rests on a vertex, an unstable balance that rapier's
+    // symmetric contact manifold keeps and MuJoCo's single contact point does not
+    // (after 1 s it has rolled 1.8 mm, and faster); the sag calibrates rapier's contact
+    // spring against bullet's.
+    {
+        let e: &dyn sim::Engine = &sim::Rapier;
+        let name = e.name();
+        // strict: rapier's stiff contact settles by a fraction of a millimetre.
+        let strict = DropParams::strict(DOWN);
+        let r = e
+            .drop_test(&floor, &ball, IDENTITY, [0.0; 3], &strict)
+            .unwrap();
+        assert!(r.translation_m < 5e-4, "{name}: {r:?}");
+        assert!(r.rotation_rad < 1e-3, "{name}: {r:?}");
+        // legacy: the contact is a critically damped spring of `contact_hz` (bullet's ERP
+        // 0.2): the ball sags by its static deflection g / omega^2 (0.68 mm) and stays.
+        let legacy = DropParams::legacy(DOWN);
+        let r = e
+            .drop_test(&floor, &ball, IDENTITY, [0.0; 3], &legacy)
+            .unwrap();
+        let omega = 2.0 * std::f64::consts::PI * legacy.contact_hz;
+        let sag = 9.8 / (omega * omega);
+        assert!(
+            (r.translation_m - sag).abs() < 1.5e-4,
+            "{name}: {r:?} vs a sag of {sag} m"
+        );
+        assert!(r.rotation_rad < 1e-3, "{name}: {r:?}");
+    }
 }

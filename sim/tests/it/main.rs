@@ -4,6 +4,7 @@ mod bodies;
 mod cache;
 mod common;
 mod determinism;
+mod engines;
 mod errors;
 mod free_fall;
 mod holding;

@@ -2,10 +2,8 @@
 //! jaws' torque against the cube's weight and friction) and from free flight.
 
 use crate::common;
-use common::{free_fall, IDENTITY};
-use sim::{
-    squeeze_test, ArticulatedHand, Decomposition, JointSpec, LinkSpec, ObjectBody, SqueezeParams,
-};
+use common::{engines, free_fall, IDENTITY};
+use sim::{ArticulatedHand, Decomposition, Engine, JointSpec, LinkSpec, ObjectBody, SqueezeParams};
 
 const CM: f64 = 0.01;
 
@@ -78,17 +76,18 @@ const AXES: [[f64; 3]; 6] = [
 ];
 
 /// The squeeze test of `object` at the origin under `strict`'s parameters, in the six
-/// axis directions.
-fn hold(hand: &ArticulatedHand, object: &ObjectBody) -> sim::SqueezeResult {
-    squeeze_test(
-        hand,
-        object,
-        IDENTITY,
-        [0.0; 3],
-        &SqueezeParams::strict(),
-        &AXES,
-    )
-    .unwrap()
+/// axis directions, on `engine`.
+fn hold(engine: &dyn Engine, hand: &ArticulatedHand, object: &ObjectBody) -> sim::SqueezeResult {
+    engine
+        .squeeze_test(
+            hand,
+            object,
+            IDENTITY,
+            [0.0; 3],
+            &SqueezeParams::strict(),
+            &AXES,
+        )
+        .unwrap()
 }
 
 fn held(r: &sim::SqueezeResult) -> bool {
@@ -99,26 +98,40 @@ fn held(r: &sim::SqueezeResult) -> bool {
 
 #[test]
 fn a_squeezing_gripper_holds_the_cube_in_every_direction() {
-    // Each jaw presses with up to 1 N m / 3.5 cm ~ 28 N; friction 0.8 on two faces holds
-    // the cube's 0.31 N weight with a margin of ~100.
-    let r = hold(&gripper(0.0, 0.2, 1.0), &cube());
-    assert!(held(&r), "{r:#?}");
+    for e in engines() {
+        // Each jaw presses with up to 1 N m / 3.5 cm ~ 28 N; friction 0.8 on two faces holds
+        // the cube's 0.31 N weight with a margin of ~100.
+        let r = hold(e, &gripper(0.0, 0.2, 1.0), &cube());
+        assert!(held(&r), "{}: {r:#?}", e.name());
+    }
 }
 
 #[test]
 fn jaws_with_no_torque_let_the_cube_go() {
-    let r = hold(&gripper(0.0, 0.2, 0.0), &cube());
-    // Pushed into the palm (-y) the cube stays; up and sideways nothing holds it.
-    assert!(r.directions[3].translation_m < 0.02, "{r:#?}");
-    assert!(r.directions[2].translation_m > 0.02, "{r:#?}");
-    assert!(!held(&r));
+    for e in engines() {
+        let r = hold(e, &gripper(0.0, 0.2, 0.0), &cube());
+        // Pushed into the palm (-y) the cube stays; up and sideways nothing holds it.
+        assert!(r.directions[3].translation_m < 0.02, "{}: {r:#?}", e.name());
+        assert!(r.directions[2].translation_m > 0.02, "{}: {r:#?}", e.name());
+        assert!(!held(&r), "{}: {r:#?}", e.name());
+    }
+}
+
+/// rapier only, as the next test: at exact tangency with no squeeze MuJoCo's soft,
+/// elliptic friction cone makes its own normal force (0.1-0.2 N here at 5-15 um of
+/// penetration), so the object creeps out at ~2.5 cm/s instead of falling; a hard-
+/// contact engine presses with no force. docs/protocols.md (Engines) has the numbers.
+fn hard_contact_engines() -> Vec<&'static dyn Engine> {
+    vec![&sim::Rapier]
 }
 
 #[test]
 fn jaws_that_do_not_squeeze_do_not_hold() {
-    // Touching with no squeeze, the jaws press with no force: nothing grips the cube.
-    let r = hold(&gripper(0.0, 0.0, 1.0), &cube());
-    assert!(!held(&r), "{r:#?}");
+    for e in hard_contact_engines() {
+        // Touching with no squeeze, the jaws press with no force: nothing grips the cube.
+        let r = hold(e, &gripper(0.0, 0.0, 1.0), &cube());
+        assert!(!held(&r), "{}: {r:#?}", e.name());
+    }
 }
 
 #[test]
@@ -127,33 +140,39 @@ fn a_cube_out_of_reach_flies_the_analytic_distance() {
     // it moves g h^2 N (N + 1) / 2 along the force over the N = n x substeps
     // semi-implicit Euler substeps of h = dt / substeps, as the integrator would.
     let p = SqueezeParams::strict();
-    let r = squeeze_test(
-        &gripper(0.0, 0.2, 1.0),
-        &cube(),
-        IDENTITY,
-        [0.0, 3.0, 0.0],
-        &p,
-        &AXES,
-    )
-    .unwrap();
     let n = (p.hold_s / p.dt).round() as u32 * p.substeps;
     let want = free_fall(p.gravity, p.dt / f64::from(p.substeps), n);
     assert!((p.free_flight_m() - want).abs() < 1e-12);
-    for (d, free) in r.directions.iter().zip(&r.free_from_s) {
-        assert!(
-            (d.translation_m - want).abs() < 1e-3 * want,
-            "{d:?} vs {want}"
-        );
-        assert!(free.is_some());
-        assert!(d.rotation_rad < 1e-6);
+    for e in engines() {
+        let r = e
+            .squeeze_test(
+                &gripper(0.0, 0.2, 1.0),
+                &cube(),
+                IDENTITY,
+                [0.0, 3.0, 0.0],
+                &p,
+                &AXES,
+            )
+            .unwrap();
+        for (d, free) in r.directions.iter().zip(&r.free_from_s) {
+            assert!(
+                (d.translation_m - want).abs() < 1e-3 * want,
+                "{}: {d:?} vs {want}",
+                e.name()
+            );
+            assert!(free.is_some(), "{}", e.name());
+            assert!(d.rotation_rad < 1e-6, "{}", e.name());
+        }
+        assert!(r.settle.translation_m < 1e-9, "{}", e.name());
     }
-    assert!(r.settle.translation_m < 1e-9);
 }
 
 #[test]
 fn the_same_scene_gives_the_same_bits() {
-    let run = || hold(&gripper(0.0, 0.2, 1.0), &cube());
-    assert_eq!(run(), run());
+    for e in engines() {
+        let run = || hold(e, &gripper(0.0, 0.2, 1.0), &cube());
+        assert_eq!(run(), run(), "{}", e.name());
+    }
 }
 
 #[test]
@@ -218,14 +237,19 @@ fn a_bad_description_is_an_error_not_a_panic() {
 /// (500 kg/m^3: 79 g).
 const R: f64 = 2.5 * CM;
 fn cylinder() -> ObjectBody {
+    cylinder_of(R)
+}
+
+/// The cylinder with radius `r`.
+fn cylinder_of(r: f64) -> ObjectBody {
     let hull = (0..64)
         .map(|i| {
             let a = std::f64::consts::TAU * f64::from(i % 32) / 32.0;
             let z = if i < 32 { -4.0 * CM } else { 4.0 * CM };
-            [R * a.cos(), R * a.sin(), z].map(|c| c as f32)
+            [r * a.cos(), r * a.sin(), z].map(|c| c as f32)
         })
         .collect();
-    let volume = std::f64::consts::PI * R * R * 8.0 * CM;
+    let volume = std::f64::consts::PI * r * r * 8.0 * CM;
     ObjectBody::new(&Decomposition { hulls: vec![hull] }, [0.0; 3], Some(volume)).unwrap()
 }
 
@@ -315,23 +339,47 @@ fn wrapped_cylinder_hand(squeeze: f64, torque: f64) -> ArticulatedHand {
 
 #[test]
 fn a_cylinder_wrapped_by_palm_four_fingers_and_an_opposed_thumb_holds() {
-    // Across the axis the cylinder is enclosed (palm below, fingers and thumb on either
-    // side and over its top corners): no direction frees it. Along the axis only
-    // friction holds it: each hinge presses with up to 0.5 N m over a lever of about a
-    // side (1 cm) to two, some 25 N per link; friction 1 on the 15 finger links gives
-    // hundreds of N against the 0.77 N weight.
-    let r = hold(&wrapped_cylinder_hand(0.2, 0.5), &cylinder());
-    assert!(held(&r), "{r:#?}");
+    for e in engines() {
+        // Across the axis the cylinder is enclosed (palm below, fingers and thumb on either
+        // side and over its top corners): no direction frees it. Along the axis only
+        // friction holds it: each hinge presses with up to 0.5 N m over a lever of about a
+        // side (1 cm) to two, some 25 N per link; friction 1 on the 15 finger links gives
+        // hundreds of N against the 0.77 N weight.
+        let r = hold(e, &wrapped_cylinder_hand(0.2, 0.5), &cylinder());
+        assert!(held(&r), "{}: {r:#?}", e.name());
+    }
 }
 
 #[test]
 fn the_wrapped_cylinder_slides_out_along_its_axis_without_a_squeeze() {
-    // The same wrap holding its pose but pressing with no force: enclosed across the
-    // axis, nothing stops it along the axis (friction needs a normal force).
-    let r = hold(&wrapped_cylinder_hand(0.0, 0.5), &cylinder());
-    assert!(
-        r.directions[4].translation_m > 0.02 || r.directions[5].translation_m > 0.02,
-        "{r:#?}"
-    );
-    assert!(!held(&r));
+    for e in hard_contact_engines() {
+        // The same wrap holding its pose but pressing with no force: enclosed across the
+        // axis, nothing stops it along the axis (friction needs a normal force).
+        let r = hold(e, &wrapped_cylinder_hand(0.0, 0.5), &cylinder());
+        assert!(
+            r.directions[4].translation_m > 0.02 || r.directions[5].translation_m > 0.02,
+            "{}: {r:#?}",
+            e.name()
+        );
+        assert!(!held(&r), "{}: {r:#?}", e.name());
+    }
+}
+
+#[test]
+fn an_open_wrap_lets_a_thinner_cylinder_go() {
+    // The wrap 3 mm clear of a thinner cylinder all round and not squeezing: nothing
+    // touches it, so along its axis it flies away on every engine.
+    for e in engines() {
+        let r = hold(
+            e,
+            &wrapped_cylinder_hand(0.0, 0.5),
+            &cylinder_of(R - 0.3 * CM),
+        );
+        assert!(
+            r.directions[4].translation_m > 0.02 && r.directions[5].translation_m > 0.02,
+            "{}: {r:#?}",
+            e.name()
+        );
+        assert!(!held(&r), "{}: {r:#?}", e.name());
+    }
 }

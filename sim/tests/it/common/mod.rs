@@ -126,3 +126,9 @@ pub fn torus(major: f64, minor: f64, n: u32, m: u32) -> Mesh {
         .collect();
     (vertices, faces)
 }
+
+/// The engines every engine-neutral test runs on: rapier, and MuJoCo in a build with
+/// the `mujoco` feature.
+pub fn engines() -> Vec<&'static dyn sim::Engine> {
+    sim::built_engines()
+}
