@@ -2,25 +2,11 @@
 //! thread counts, resuming, and what bad input gets.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
+use crate::common::{graspbench, text};
 use harness::io::write_obj;
 use harness::primitives::{capsule, tessellated_box};
-
-fn graspbench(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_graspbench"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
 
 /// Two fingers pinching the built-in box (6 cm wide in x) and a slab that misses it.
 fn write_hands(dir: &Path) {

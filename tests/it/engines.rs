@@ -2,27 +2,9 @@
 //! silently by `merge` and `regress`, and (with the `mujoco` feature) MuJoCo's results
 //! byte-identical whatever the thread count.
 
+use crate::common::{graspbench, p, text};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn graspbench(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_graspbench"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
+use std::process::Output;
 
 /// The demo's grasps in `dir`.
 fn demo_grasps(dir: &Path) -> PathBuf {

@@ -1,6 +1,7 @@
 //! The graspbench crate's integration tests, one binary (one link) with a module per file.
 
 mod cli;
+mod common;
 mod data;
 mod engines;
 mod generate;

@@ -2,28 +2,14 @@
 //! them: every check reads what the command wrote and compares it with a value derived
 //! from the per-grasp results independently.
 
+use crate::common::{graspbench, p, text};
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn graspbench(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_graspbench"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
+use std::process::Output;
 
 fn ok(o: &Output) -> String {
-    let t = format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let t = text(o);
     assert!(o.status.success(), "{t}");
     t
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
 }
 
 /// `graspbench eval --no-sim` of `grasps` on the built-in primitives.
