@@ -41,6 +41,12 @@ pub trait Engine: Send + Sync + std::fmt::Debug {
         directions: &[[f64; 3]],
     ) -> Result<SqueezeResult, SimError>;
 
+    /// What the engine sets beyond the protocol's parameters, for the run's summary
+    /// (`null`: nothing; rapier takes the parameters as they are).
+    fn parameters(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
+
     /// Name and version, as one label (`rapier3d 0.36.1`).
     fn label(&self) -> String {
         format!("{} {}", self.name(), self.version())

@@ -92,6 +92,15 @@ fn merge_and_regress_refuse_a_mix_of_engines_unless_asked() {
         serde_json::from_str(&std::fs::read_to_string(shards[0].join("run.json")).unwrap())
             .unwrap();
     assert_eq!(run["engine"], rapier.as_str());
+    // rapier takes the protocol's parameters as they are: nothing of its own.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(shards[0].join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["simulation"]["engine"], rapier.as_str());
+    assert!(
+        summary["simulation"].get("engine_parameters").is_none(),
+        "{summary}"
+    );
     // The second shard as if simulated by another engine.
     edit_json(&shards[1].join("run.json"), |v| {
         v["engine"] = "mujoco 3.17.0".into()
@@ -163,4 +172,11 @@ fn mujoco_gives_the_same_bytes_on_one_and_two_threads() {
     let first = std::fs::read_to_string(runs[0].join("grasps.jsonl")).unwrap();
     let record: serde_json::Value = serde_json::from_str(first.lines().next().unwrap()).unwrap();
     assert_eq!(record["sim"]["engine"], "mujoco 3.17.0");
+    // What MuJoCo sets beyond the protocol's parameters is in the summary.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(runs[0].join("summary.json")).unwrap())
+            .unwrap();
+    let own = &summary["simulation"]["engine_parameters"];
+    assert_eq!(own["armature_kg_m2"], sim::MUJOCO_ARMATURE, "{summary}");
+    assert_eq!(own["cone"], "elliptic");
 }

@@ -165,26 +165,7 @@ pub fn run(
         version: crate::VERSION.into(),
         protocol: serde_json::to_value(protocol).expect("protocol serialises"),
         units: units(),
-        simulation: if options.simulate && protocol.sim != crate::protocol::SimRule::None {
-            serde_json::json!({
-                "engine": options.engine.label(),
-                "mode": protocol.sim,
-                "gravity_axis": if protocol.sim != crate::protocol::SimRule::Strict { options.gravity_axis.name() } else { "all six".into() },
-                "parameters": match protocol.sim {
-                    crate::protocol::SimRule::Legacy | crate::protocol::SimRule::LegacyFromOrigin => serde_json::json!(sim::DropParams::legacy(options.gravity_axis.vector(crate::evaluate::GRAVITY))),
-                    crate::protocol::SimRule::Strict => serde_json::json!({
-                        "actuated": sim::SqueezeParams::strict(),
-                        "hand": crate::articulation::ArticulationParams::strict(),
-                        // One of the six; the others differ only in the gravity direction.
-                        "static (mesh hands)": sim::DropParams::strict(crate::evaluate::Axis::ALL[0].vector(crate::evaluate::GRAVITY)),
-                    }),
-                    crate::protocol::SimRule::None => unreachable!("no simulation section without a drop test"),
-                },
-                "decomposition": options.decomposition_for(protocol),
-            })
-        } else {
-            serde_json::json!("off")
-        },
+        simulation: simulation_section(protocol, &options),
         hand_model: options
             .hand_model
             .clone()
@@ -255,4 +236,34 @@ pub(super) fn score_line(
         Err(e) => r.status = format!("{here}: grasp `{}`: {e}", rec.id),
     }
     r
+}
+
+/// summary.json's `simulation`: the engine, the protocol's drop-test parameters, the
+/// decomposition, and what the engine sets beyond them; `"off"` without a drop test.
+fn simulation_section(protocol: &Protocol, options: &EvalOptions) -> serde_json::Value {
+    if options.simulate && protocol.sim != crate::protocol::SimRule::None {
+        let mut section = serde_json::json!({
+            "engine": options.engine.label(),
+            "mode": protocol.sim,
+            "gravity_axis": if protocol.sim != crate::protocol::SimRule::Strict { options.gravity_axis.name() } else { "all six".into() },
+            "parameters": match protocol.sim {
+                crate::protocol::SimRule::Legacy | crate::protocol::SimRule::LegacyFromOrigin => serde_json::json!(sim::DropParams::legacy(options.gravity_axis.vector(crate::evaluate::GRAVITY))),
+                crate::protocol::SimRule::Strict => serde_json::json!({
+                    "actuated": sim::SqueezeParams::strict(),
+                    "hand": crate::articulation::ArticulationParams::strict(),
+                    // One of the six; the others differ only in the gravity direction.
+                    "static (mesh hands)": sim::DropParams::strict(crate::evaluate::Axis::ALL[0].vector(crate::evaluate::GRAVITY)),
+                }),
+                crate::protocol::SimRule::None => unreachable!("no simulation section without a drop test"),
+            },
+            "decomposition": options.decomposition_for(protocol),
+        });
+        let own = options.engine.parameters();
+        if !own.is_null() {
+            section["engine_parameters"] = own;
+        }
+        section
+    } else {
+        serde_json::json!("off")
+    }
 }

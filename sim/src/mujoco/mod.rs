@@ -85,6 +85,22 @@ impl Engine for Mujoco {
         mujoco_rs::mujoco_version().to_string()
     }
 
+    fn parameters(&self) -> serde_json::Value {
+        serde_json::json!({
+            "solver": "Newton",
+            "iterations": "static drops: solver_iterations; squeeze: 25 x solver_iterations",
+            "integrator": {"static drops": "Euler", "squeeze": "implicitfast"},
+            "cone": "elliptic",
+            "multiccd": true,
+            "solref": "(1 / (2 pi contact_hz), 1), at least two time steps",
+            "friction": "the pair's combined coefficient on both geoms",
+            "armature_kg_m2": MUJOCO_ARMATURE,
+            "two_sided_prism_m": mjcf::PRISM_M,
+            "outward_prism_m": mjcf::OUTWARD_PRISM_M,
+            "prism_overlap_m": mjcf::PRISM_OVERLAP_M,
+        })
+    }
+
     fn drop_test(
         &self,
         hand: &StaticHand,
