@@ -211,11 +211,10 @@ pub fn drop_test(
     object_translation: [f64; 3],
     params: &DropParams,
 ) -> Result<DropResult, SimError> {
-    params.validate()?;
-    let pose = body_pose(object, object_rotation, object_translation)?;
-    if let Some(fall) = untouched_fall(hand, object, pose, params) {
-        return Ok(fall);
-    }
+    let pose = match drop_start(hand, object, object_rotation, object_translation, params)? {
+        DropStart::Untouched(fall) => return Ok(fall),
+        DropStart::Simulate { pose, .. } => pose,
+    };
     let (mut world, body) = scene(hand, object, pose, params);
     let local_com = world.bodies[body].local_center_of_mass();
     run(&mut world, params.steps)?;
@@ -268,7 +267,7 @@ const TOUCH_MARGIN_M: f32 = 5e-3;
 /// The box (scene frame, with a margin for contacts ahead) that the object sweeps
 /// while it falls freely for the whole test from `pose`, and that free fall's result:
 /// it falls exactly [`free_fall_m`] along gravity and does not turn.
-pub(crate) fn swept_box(
+fn swept_box(
     object: &ObjectBody,
     pose: Pose,
     params: &DropParams,
@@ -308,17 +307,37 @@ pub(crate) fn swept_box(
     (swept, free)
 }
 
-/// The outcome without stepping a world, when no hand triangle comes near the box the
-/// object sweeps while it falls freely for the whole test ([`swept_box`]). Most grasps
-/// that miss the object end here, in microseconds instead of a simulation.
-pub(crate) fn untouched_fall(
+/// How a drop begins, on any engine.
+pub(crate) enum DropStart {
+    /// No hand triangle comes near the box the object sweeps while it falls freely for
+    /// the whole test ([`swept_box`]): the analytic free fall, without stepping a world.
+    /// Most grasps that miss the object end here, in microseconds.
+    Untouched(DropResult),
+    /// The object's body frame in the scene, and the box it would sweep falling freely
+    /// (triangles outside it change nothing; MuJoCo builds only the others).
+    Simulate {
+        pose: Pose,
+        #[cfg_attr(not(feature = "mujoco"), allow(dead_code))]
+        swept: (Vector, Vector),
+    },
+}
+
+/// Checks the parameters and the placement, and decides whether the drop needs a world.
+pub(crate) fn drop_start(
     hand: &StaticHand,
     object: &ObjectBody,
-    pose: Pose,
+    rotation: [[f64; 3]; 3],
+    translation: [f64; 3],
     params: &DropParams,
-) -> Option<DropResult> {
-    let ((mins, maxs), free) = swept_box(object, pose, params);
-    (!hand.may_touch(mins, maxs)).then_some(free)
+) -> Result<DropStart, SimError> {
+    params.validate()?;
+    let pose = body_pose(object, rotation, translation)?;
+    let (swept, free) = swept_box(object, pose, params);
+    Ok(if hand.may_touch(swept.0, swept.1) {
+        DropStart::Simulate { pose, swept }
+    } else {
+        DropStart::Untouched(free)
+    })
 }
 
 /// Steps the world, failing at the first step where rapier had to quarantine a body

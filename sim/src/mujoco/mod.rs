@@ -10,7 +10,7 @@ use std::sync::Once;
 use mujoco_rs::prelude::{MjData, MjModel};
 use rapier3d::math::{Pose, Rotation, Vector};
 
-use crate::drop_test::{body_pose, motion, swept_box, Inertia};
+use crate::drop_test::{body_pose, drop_start, motion, DropStart, Inertia};
 use crate::engine::Engine;
 use crate::squeeze::{bounding_radius, check_directions, flight_box, flown};
 use crate::{
@@ -109,13 +109,12 @@ impl Engine for Mujoco {
         object_translation: [f64; 3],
         params: &DropParams,
     ) -> Result<DropResult, SimError> {
-        params.validate()?;
-        let pose = body_pose(object, object_rotation, object_translation)?;
-        if let Some(fall) = crate::drop_test::untouched_fall(hand, object, pose, params) {
-            return Ok(fall);
-        }
+        let start = drop_start(hand, object, object_rotation, object_translation, params)?;
+        let (pose, (lo, hi)) = match start {
+            DropStart::Untouched(fall) => return Ok(fall),
+            DropStart::Simulate { pose, swept } => (pose, swept),
+        };
         // Only triangles the falling object can reach: the others change nothing.
-        let ((lo, hi), _) = swept_box(object, pose, params);
         let (vertices, faces, sides) = hand.triangles();
         let near: Vec<[u32; 3]> = faces
             .iter()
