@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 use harness::pipeline::{RunOptions, RunSummary, Shard};
 use harness::sweep::{CellOutcome, Sweep, SweepConfig, LEADERBOARD_FILE};
@@ -38,6 +38,13 @@ pub fn run(a: SweepArgs) -> Result<i32> {
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let run = RunOptions { threads, shard };
+    std::fs::create_dir_all(&out)
+        .with_context(|| format!("{}: cannot create the results folder", out.display()))?;
+    // One sweep per results tree, but the shards of a split sweep run side by side.
+    let _lock = match shard {
+        None => harness::lock::lock_folder(&out)?,
+        Some(s) => harness::lock::lock_file(&out.join(harness::sweep::shard_folder(s)))?,
+    };
     let sweep = Sweep::new(config);
     let cells = sweep.config.cells();
     let (mut ran, mut fresh, mut failed) = (0, 0, vec![]);

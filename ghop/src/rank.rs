@@ -155,9 +155,9 @@ pub fn rank_file(
     progress: &dyn harness::pipeline::Progress,
 ) -> Result<RankReport> {
     use rayon::prelude::*;
-    use std::io::Write;
     let text = std::fs::read_to_string(grasps).map_err(|e| Error::file(grasps, e))?;
     let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+    let _lock = harness::lock::lock_file(out)?;
     let (kept, scored_kept) = resume(out, &lines, ranking)?;
     let mut file = std::fs::OpenOptions::new()
         .create(true)
@@ -222,9 +222,7 @@ pub fn rank_file(
             buf.push_str(&line);
             buf.push('\n');
         }
-        file.write_all(buf.as_bytes())
-            .and_then(|_| file.flush())
-            .map_err(|e| Error::file(out, e))?;
+        harness::fsutil::append_all(&mut file, out, buf.as_bytes())?;
         progress.advance(part.len() as u64);
     }
     progress.finish();

@@ -9,7 +9,7 @@
 
 use std::collections::BTreeSet;
 use std::fs::OpenOptions;
-use std::io::{BufRead, BufReader, Write};
+use std::io::{BufRead, BufReader};
 use std::path::Path;
 
 use rayon::prelude::*;
@@ -171,12 +171,16 @@ pub fn generate_file(
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
     }
+    let _lock = crate::lock::lock_file(out)?;
+    let progress_file = progress_path(out);
+    cut_to_recorded_progress(out, &progress_file)?;
     let done = complete_objects(out, generator.name(), opts.n)?;
     let mut file = OpenOptions::new()
         .create(true)
         .append(true)
         .open(out)
         .map_err(|e| Error::file(out, e))?;
+    record_progress(&file, out, &progress_file)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.max(1))
         .build()
@@ -219,13 +223,67 @@ pub fn generate_file(
                 }
             }
         }
-        file.write_all(text.as_bytes())
-            .and_then(|_| file.flush())
-            .map_err(|e| Error::file(out, e))?;
+        crate::fsutil::append_all(&mut file, out, text.as_bytes())?;
+        record_progress(&file, out, &progress_file)?;
         progress.advance(opts.n as u64);
     }
     progress.finish();
+    std::fs::remove_file(&progress_file).map_err(|e| Error::file(&progress_file, e))?;
     Ok(report)
+}
+
+/// `.NAME.progress` beside a grasp file being written: the length of its complete
+/// objects' records. A killed run can leave part of an object's records (a write cut
+/// short at a line break looks whole), so a rerun cuts the file back to that length
+/// rather than guess from the lines; the file is removed when the run finishes.
+fn progress_path(out: &Path) -> std::path::PathBuf {
+    let name = out
+        .file_name()
+        .map(|n| n.to_string_lossy())
+        .unwrap_or_default();
+    out.with_file_name(format!(".{name}.progress"))
+}
+
+const PROGRESS_SCHEMA: &str = "graspbench.generate-progress/v1";
+
+fn record_progress(file: &std::fs::File, out: &Path, progress_file: &Path) -> Result<()> {
+    let bytes = file.metadata().map_err(|e| Error::file(out, e))?.len();
+    crate::fsutil::write_atomic(
+        progress_file,
+        serde_json::json!({ "schema": PROGRESS_SCHEMA, "bytes": bytes })
+            .to_string()
+            .as_bytes(),
+    )
+}
+
+/// Cuts `out` to the length its progress file records, if a run was interrupted.
+fn cut_to_recorded_progress(out: &Path, progress_file: &Path) -> Result<()> {
+    let Ok(text) = std::fs::read_to_string(progress_file) else {
+        return Ok(());
+    };
+    let unreadable = |why: &str| {
+        Error::file(
+            progress_file,
+            format!("{why}; delete it and {} to start over", out.display()),
+        )
+    };
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|_| unreadable("not a progress record"))?;
+    let bytes = match (v["schema"].as_str(), v["bytes"].as_u64()) {
+        (Some(PROGRESS_SCHEMA), Some(b)) => b,
+        _ => return Err(unreadable("not a progress record")),
+    };
+    let file = OpenOptions::new()
+        .write(true)
+        .open(out)
+        .map_err(|e| Error::file(out, e))?;
+    let len = file.metadata().map_err(|e| Error::file(out, e))?.len();
+    if len < bytes {
+        return Err(unreadable(&format!(
+            "records {bytes} bytes of finished objects, but the grasp file has {len}"
+        )));
+    }
+    file.set_len(bytes).map_err(|e| Error::file(out, e))
 }
 
 /// One object's grasps, in index order (batches of [`Prepared::batch`] consecutive

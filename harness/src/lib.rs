@@ -15,6 +15,7 @@ pub mod geometry;
 pub mod grasp;
 pub mod hand;
 pub mod io;
+pub mod lock;
 pub mod mat3;
 pub mod mesh;
 pub mod metrics;

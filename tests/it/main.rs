@@ -2,6 +2,7 @@
 
 mod cli;
 mod common;
+mod crash;
 mod data;
 mod engines;
 mod generate;

@@ -131,6 +131,7 @@ pub fn merge(shard_dirs: &[PathBuf], out_dir: &Path, allow_engine_mix: bool) -> 
     lines.sort_by_key(|(line, _, _)| *line);
     std::fs::create_dir_all(out_dir)
         .map_err(|e| Error::file(out_dir, format!("cannot create the output folder: {e}")))?;
+    let _lock = crate::lock::lock_folder(out_dir)?;
     // Shards of several engines (--allow-engine-mix): every engine, in shard order.
     let mut engines: Vec<&str> = Vec::new();
     for p in &parts {

@@ -3,13 +3,13 @@
 
 use std::collections::HashMap;
 use std::fs::OpenOptions;
-use std::io::Write;
 use std::path::Path;
 
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::evaluate::{EvalOptions, Evaluator};
+use crate::fsutil::append_all;
 use crate::grasp::{GraspLine, GraspReader};
 use crate::hand::HandContext;
 use crate::objects::ObjectSet;
@@ -34,6 +34,7 @@ pub fn run(
 ) -> Result<RunReport> {
     std::fs::create_dir_all(out_dir)
         .map_err(|e| Error::file(out_dir, format!("cannot create the output folder: {e}")))?;
+    let _lock = crate::lock::lock_folder(out_dir)?;
     let (grasps_sha256, total) = scan_grasp_file(grasps)?;
     let config = RunConfig {
         schema: "graspbench.run/v1".into(),
@@ -65,12 +66,10 @@ pub fn run(
         .append(true)
         .open(&jsonl_path)
         .map_err(|e| Error::file(&jsonl_path, e))?;
-    let mut csv = csv::Writer::from_writer(
-        OpenOptions::new()
-            .append(true)
-            .open(&csv_path)
-            .map_err(|e| Error::file(&csv_path, e))?,
-    );
+    let mut csv = OpenOptions::new()
+        .append(true)
+        .open(&csv_path)
+        .map_err(|e| Error::file(&csv_path, e))?;
 
     let warnings = std::sync::Mutex::new(objects.notes.clone());
     let warn = |m: String| {
@@ -143,18 +142,20 @@ pub fn run(
                 .map(|(l, d)| score_line(&evaluator, &ctx, grasps, protocol, l, *d))
                 .collect()
         });
+        // The chunk goes out in one append per file, taken back if it fails; a CSV
+        // row lost that way is rewritten from the JSONL by the rerun.
+        let mut lines = String::new();
+        let mut rows = csv::Writer::from_writer(Vec::new());
         for r in scored {
-            let mut line = serde_json::to_string(&r).expect("results serialise");
-            line.push('\n');
-            jsonl
-                .write_all(line.as_bytes())
-                .map_err(|e| Error::file(&jsonl_path, e))?;
-            csv.write_record(csv_row(&r))
-                .map_err(|e| Error::file(&csv_path, e))?;
+            lines.push_str(&serde_json::to_string(&r).expect("results serialise"));
+            lines.push('\n');
+            rows.write_record(csv_row(&r))
+                .expect("CSV rows go to memory");
             results.push(light(r));
         }
-        jsonl.flush().map_err(|e| Error::file(&jsonl_path, e))?;
-        csv.flush().map_err(|e| Error::file(&csv_path, e))?;
+        let rows = rows.into_inner().expect("CSV rows go to memory");
+        append_all(&mut jsonl, &jsonl_path, lines.as_bytes())?;
+        append_all(&mut csv, &csv_path, &rows)?;
         progress.advance(read.get() - reported);
         reported = read.get();
     }

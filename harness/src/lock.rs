@@ -1,0 +1,143 @@
+//! One writer per output: a run holds an exclusive lock on a file in its output folder
+//! (or beside its output file) until it ends, so two runs on the same `--out` are
+//! refused instead of interleaving their lines.
+//!
+//! The lock is the kernel's (`flock`), dropped when the process dies, SIGKILL
+//! included, so a killed run never leaves a stale lock behind. The file stays after
+//! the run (removing it would let a waiting process lock a file that no longer has
+//! a name, beside a new one); it holds the last holder's process id, command and start
+//! time, which the refusal quotes.
+
+use std::fs::{File, OpenOptions, TryLockError};
+use std::io::{Read, Seek, Write};
+use std::path::Path;
+
+use crate::error::{Error, Result};
+use crate::fsutil::remove_stale_temporaries;
+
+/// The lock file of a results folder (`eval`, `merge`, `sweep`, `rank`).
+pub const LOCK_FILE: &str = ".graspbench.lock";
+
+/// Held while a run writes its output; dropping it releases the lock.
+#[derive(Debug)]
+pub struct OutLock {
+    _file: File,
+}
+
+/// Locks the results folder `dir` (which must exist) for this process, and removes the
+/// temporary files a killed run left there.
+pub fn lock_folder(dir: &Path) -> Result<OutLock> {
+    let lock = acquire(&dir.join(LOCK_FILE), dir)?;
+    remove_stale_temporaries(dir, |_| true)?;
+    Ok(lock)
+}
+
+/// Locks the output file `path` for this process, through `.NAME.lock` beside it
+/// (the file itself may not exist yet, and a lock on it would not outlive a rename).
+pub fn lock_file(path: &Path) -> Result<OutLock> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy())
+        .unwrap_or_default();
+    let lock = acquire(&path.with_file_name(format!(".{name}.lock")), path)?;
+    if let Some(dir) = path.parent() {
+        let dir = if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir
+        };
+        let hidden = format!(".{name}.");
+        remove_stale_temporaries(dir, |t| t == name || t.starts_with(&hidden))?;
+    }
+    Ok(lock)
+}
+
+fn acquire(lock_path: &Path, output: &Path) -> Result<OutLock> {
+    let mut file = OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(lock_path)
+        .map_err(|e| Error::file(lock_path, format!("cannot open the lock file: {e}")))?;
+    match file.try_lock() {
+        Ok(()) => {
+            let holder = format!(
+                "pid {} on {}, `{}`, started at unix time {}\n",
+                std::process::id(),
+                host(),
+                command_line(),
+                std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0, |d| d.as_secs())
+            );
+            file.set_len(0)
+                .and_then(|_| file.rewind())
+                .and_then(|_| file.write_all(holder.as_bytes()))
+                .map_err(|e| Error::file(lock_path, format!("cannot write the lock file: {e}")))?;
+            Ok(OutLock { _file: file })
+        }
+        Err(TryLockError::WouldBlock) => {
+            let mut holder = String::new();
+            let _ = file.read_to_string(&mut holder);
+            let holder = match holder.trim() {
+                "" => "one that has only just started".to_string(),
+                h => h.to_string(),
+            };
+            Err(Error::file(
+                output,
+                format!(
+                    "another graspbench is writing here ({holder}); wait for it to finish, or give this run another --out"
+                ),
+            ))
+        }
+        Err(TryLockError::Error(e)) => Err(Error::file(
+            lock_path,
+            format!("cannot lock ({e}); the folder's file system may not support locks: use a local --out folder"),
+        )),
+    }
+}
+
+/// The command that holds the lock, as typed (arguments joined by spaces).
+fn command_line() -> String {
+    let line = std::env::args().collect::<Vec<_>>().join(" ");
+    match line.char_indices().nth(200) {
+        Some((cut, _)) => format!("{} ...", &line[..cut]),
+        None => line,
+    }
+}
+
+/// This machine's name, so that a lock seen over a shared file system names its host.
+fn host() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_string())
+        .unwrap_or_else(|_| "an unknown host".into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_second_lock_is_refused_naming_the_holder_and_a_dropped_one_is_free() {
+        let dir = tempfile::tempdir().unwrap();
+        let held = lock_folder(dir.path()).unwrap();
+        let err = lock_folder(dir.path()).unwrap_err().to_string();
+        assert!(
+            err.contains(&format!("pid {}", std::process::id())) && err.contains("another --out"),
+            "{err}"
+        );
+        drop(held);
+        lock_folder(dir.path()).unwrap();
+    }
+
+    #[test]
+    fn a_file_lock_lives_beside_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("grasps.jsonl");
+        let _held = lock_file(&out).unwrap();
+        assert!(dir.path().join(".grasps.jsonl.lock").exists());
+        let err = lock_file(&out).unwrap_err().to_string();
+        assert!(err.starts_with(&out.display().to_string()), "{err}");
+    }
+}

@@ -1,0 +1,429 @@
+//! Crash safety of the real binary: `eval`, `generate`, `sweep` and `merge` killed
+//! (SIGKILL) at 20 seeded moments each and rerun into the same place end with the bytes
+//! of an uninterrupted run; a second process on a busy `--out` is refused by the lock;
+//! a write that fails leaves no torn record and a rerun completes the run.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Instant;
+
+use harness::rng::SplitMix64;
+
+use crate::common::{graspbench, p, text};
+
+/// Kill moments per command.
+const KILLS: u64 = 20;
+
+/// Every file under `root` (relative path -> bytes), lock files left out: they hold
+/// the last holder's process id.
+fn snapshot(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for e in entries.flatten() {
+            let path = e.path();
+            if path.is_dir() {
+                walk(root, &path, out);
+            } else if !path.to_string_lossy().ends_with(".lock") {
+                let rel = path.strip_prefix(root).unwrap().to_path_buf();
+                out.insert(rel, std::fs::read(&path).unwrap());
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(root, root, &mut out);
+    out
+}
+
+fn command(args: &[String]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_graspbench"));
+    c.args(args).stdout(Stdio::null()).stderr(Stdio::null());
+    c
+}
+
+fn run_ok(args: &[String]) {
+    let o = graspbench(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{args:?}: {}", text(&o));
+}
+
+/// Runs `args` once uninterrupted (after `reset`), then 20 times killed at a seeded
+/// moment within that run's time and rerun to the end: `compare`'s files must equal
+/// the uninterrupted run's every time. Returns how many kills landed before the
+/// killed run had finished.
+fn killed_and_rerun(name: &str, args: &[String], compare: &Path, reset: &dyn Fn()) -> u64 {
+    reset();
+    let started = Instant::now();
+    run_ok(args);
+    let took = started.elapsed();
+    let want = snapshot(compare);
+    assert!(!want.is_empty(), "{name}: the run wrote nothing");
+    let mut interrupted = 0;
+    for seed in 0..KILLS {
+        reset();
+        let at = took.mul_f64(SplitMix64::seeded(seed).next_f64());
+        let mut child = command(args).spawn().unwrap();
+        std::thread::sleep(at);
+        let finished = child.try_wait().unwrap().is_some();
+        child.kill().unwrap();
+        child.wait().unwrap();
+        interrupted += !finished as u64;
+        run_ok(args);
+        let got = snapshot(compare);
+        assert_eq!(
+            got.keys().collect::<Vec<_>>(),
+            want.keys().collect::<Vec<_>>(),
+            "{name}, seed {seed}: killed after {at:?} of {took:?}, the rerun left other files"
+        );
+        for (file, bytes) in &want {
+            assert!(
+                got[file] == *bytes,
+                "{name}, seed {seed}: killed after {at:?} of {took:?}, {} differs after the rerun",
+                file.display()
+            );
+        }
+    }
+    interrupted
+}
+
+fn args(list: &[&str]) -> Vec<String> {
+    list.iter().map(|s| s.to_string()).collect()
+}
+
+/// The demo's records on the built-in objects, copied `times` over with fresh ids: a
+/// grasp file long enough for several of `eval`'s chunks on one thread.
+fn long_grasp_file(dir: &Path, times: usize) -> PathBuf {
+    let demo =
+        harness::demo::write_demo_grasps(&harness::ObjectSet::primitives(), &dir.join("demo"))
+            .unwrap();
+    let lines: Vec<String> = std::fs::read_to_string(demo)
+        .unwrap()
+        .lines()
+        .map(str::to_string)
+        .collect();
+    let mut text = String::new();
+    for k in 0..times {
+        for line in &lines {
+            let mut rec: serde_json::Value = serde_json::from_str(line).unwrap();
+            rec["id"] = format!("{}-{k}", rec["id"].as_str().unwrap()).into();
+            text.push_str(&rec.to_string());
+            text.push('\n');
+        }
+    }
+    let path = dir.join("grasps.jsonl");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn reset(path: &Path) -> impl Fn() + '_ {
+    move || {
+        let _ = std::fs::remove_dir_all(path);
+    }
+}
+
+#[test]
+fn eval_killed_anywhere_resumes_to_the_same_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let grasps = long_grasp_file(dir.path(), 8);
+    let out = dir.path().join("out");
+    let a = args(&[
+        "eval",
+        "--objects",
+        "builtin:primitives",
+        "--grasps",
+        p(&grasps),
+        "--out",
+        p(&out),
+        "--protocol",
+        "grasptta",
+        "--no-sim",
+        "--threads",
+        "1",
+    ]);
+    let n = killed_and_rerun("eval", &a, &out, &reset(&out));
+    assert!(n >= KILLS / 2, "only {n} of {KILLS} kills interrupted eval");
+}
+
+#[test]
+fn generate_killed_anywhere_resumes_to_the_same_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("g");
+    let file = out.join("random.jsonl");
+    let a = args(&[
+        "generate",
+        "--method",
+        "random",
+        "--objects",
+        "builtin:primitives",
+        "-n",
+        "40",
+        "--seed",
+        "3",
+        "--out",
+        p(&file),
+        "--threads",
+        "1",
+    ]);
+    let n = killed_and_rerun("generate", &a, &out, &reset(&out));
+    assert!(
+        n >= KILLS / 2,
+        "only {n} of {KILLS} kills interrupted generate"
+    );
+}
+
+#[test]
+fn sweep_killed_anywhere_resumes_to_the_same_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let grasps = long_grasp_file(dir.path(), 2);
+    std::fs::copy(&grasps, dir.path().join("b.jsonl")).unwrap();
+    let config = dir.path().join("sweep.toml");
+    std::fs::write(
+        &config,
+        r#"out = "results"
+
+[[methods]]
+name = "a"
+grasps = "grasps.jsonl"
+
+[[methods]]
+name = "b"
+grasps = "b.jsonl"
+
+[[objects]]
+name = "primitives"
+source = "builtin:primitives"
+protocols = ["grasptta", "obman"]
+
+[eval]
+no_sim = true
+"#,
+    )
+    .unwrap();
+    let out = dir.path().join("results");
+    let a = args(&["sweep", p(&config), "--threads", "1"]);
+    let n = killed_and_rerun("sweep", &a, &out, &reset(&out));
+    assert!(
+        n >= KILLS / 2,
+        "only {n} of {KILLS} kills interrupted sweep"
+    );
+}
+
+#[test]
+fn merge_killed_anywhere_reruns_to_the_same_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let grasps = long_grasp_file(dir.path(), 4);
+    let mut shards = vec![];
+    for k in 1..=2 {
+        let shard = dir.path().join(format!("shard{k}"));
+        run_ok(&args(&[
+            "eval",
+            "--objects",
+            "builtin:primitives",
+            "--grasps",
+            p(&grasps),
+            "--out",
+            p(&shard),
+            "--protocol",
+            "grasptta",
+            "--no-sim",
+            "--shard",
+            &format!("{k}/2"),
+        ]));
+        shards.push(shard);
+    }
+    let out = dir.path().join("merged");
+    let a = args(&["merge", p(&shards[0]), p(&shards[1]), "--out", p(&out)]);
+    // A merge takes milliseconds: most kills land after it ended, which is checked too.
+    killed_and_rerun("merge", &a, &out, &reset(&out));
+}
+
+#[test]
+fn a_second_run_on_a_busy_folder_is_refused_naming_the_holder() {
+    let dir = tempfile::tempdir().unwrap();
+    let grasps = long_grasp_file(dir.path(), 1);
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let eval = |out: &Path| {
+        graspbench(&[
+            "eval",
+            "--objects",
+            "builtin:primitives",
+            "--grasps",
+            p(&grasps),
+            "--out",
+            p(out),
+            "--protocol",
+            "grasptta",
+            "--no-sim",
+        ])
+    };
+    {
+        // This process holds the folder, as a running eval would.
+        let _held = harness::lock::lock_folder(&out).unwrap();
+        let o = eval(&out);
+        let said = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{said}");
+        assert!(
+            said.contains(&format!(
+                "another graspbench is writing here (pid {}",
+                std::process::id()
+            )) && said.contains("another --out"),
+            "{said}"
+        );
+        assert!(
+            !out.join("grasps.jsonl").exists(),
+            "the refused run wrote results"
+        );
+    }
+    // Released: the same command now runs.
+    let o = eval(&out);
+    assert!(o.status.success(), "{}", text(&o));
+
+    // Two real processes started together on one file: one is refused, never both
+    // writing, and the file is the uninterrupted run's.
+    let file = dir.path().join("together.jsonl");
+    let gen = args(&[
+        "generate",
+        "--method",
+        "random",
+        "--objects",
+        "builtin:primitives",
+        "-n",
+        "200",
+        "--seed",
+        "1",
+        "--out",
+        p(&file),
+        "--threads",
+        "1",
+    ]);
+    let spawn = || {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_graspbench"));
+        c.args(&gen).stdout(Stdio::null()).stderr(Stdio::piped());
+        c.spawn().unwrap()
+    };
+    let (first, second) = (spawn(), spawn());
+    let outputs = [
+        first.wait_with_output().unwrap(),
+        second.wait_with_output().unwrap(),
+    ];
+    let refused: Vec<String> = outputs
+        .iter()
+        .filter(|o| !o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stderr).into_owned())
+        .collect();
+    assert_eq!(refused.len(), 1, "{refused:?}");
+    assert!(
+        refused[0].contains("another graspbench is writing here (pid "),
+        "{}",
+        refused[0]
+    );
+    let together = std::fs::read(&file).unwrap();
+    std::fs::remove_file(&file).unwrap();
+    run_ok(&gen);
+    assert!(std::fs::read(&file).unwrap() == together);
+}
+
+/// Runs `args` under a file-size limit of `kib` KiB (SIGXFSZ ignored, so a write past
+/// it fails with EFBIG as on a full disk).
+fn with_file_size_limit(kib: u64, args: &[String]) -> std::process::Output {
+    let mut line = format!("ulimit -f {kib}; trap '' XFSZ; exec \"$0\"");
+    for (i, _) in args.iter().enumerate() {
+        line.push_str(&format!(" \"${{{}}}\"", i + 1));
+    }
+    Command::new("bash")
+        .arg("-c")
+        .arg(line)
+        .arg(env!("CARGO_BIN_EXE_graspbench"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// Every line of a JSONL file ends in a newline and parses.
+fn no_torn_record(path: &Path) {
+    let text = std::fs::read_to_string(path).unwrap();
+    assert!(
+        text.is_empty() || text.ends_with('\n'),
+        "{}: torn last line",
+        path.display()
+    );
+    for (i, line) in text.lines().enumerate() {
+        serde_json::from_str::<serde_json::Value>(line)
+            .unwrap_or_else(|e| panic!("{}:{}: {e}", path.display(), i + 1));
+    }
+}
+
+#[test]
+fn a_failed_write_exits_with_a_message_and_leaves_no_torn_record() {
+    let dir = tempfile::tempdir().unwrap();
+    let grasps = long_grasp_file(dir.path(), 8);
+    let out = dir.path().join("out");
+    let a = args(&[
+        "eval",
+        "--objects",
+        "builtin:primitives",
+        "--grasps",
+        p(&grasps),
+        "--out",
+        p(&out),
+        "--protocol",
+        "grasptta",
+        "--no-sim",
+        "--threads",
+        "1",
+    ]);
+    run_ok(&a);
+    let want = snapshot(&out);
+    let full = want[Path::new("grasps.jsonl")].len() as u64;
+    std::fs::remove_dir_all(&out).unwrap();
+
+    // The limit cuts the results file somewhere in its second half.
+    let o = with_file_size_limit(full / 1024 * 2 / 3, &a);
+    let said = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{said}");
+    assert!(
+        said.contains("grasps.jsonl: cannot write")
+            && said.contains("rerun the same command to resume"),
+        "{said}"
+    );
+    no_torn_record(&out.join("grasps.jsonl"));
+    assert!(!out.join("summary.json").exists());
+    run_ok(&a);
+    assert!(
+        snapshot(&out) == want,
+        "the rerun after a failed write differs"
+    );
+
+    // The same for a generated grasp file.
+    let file = dir.path().join("g").join("random.jsonl");
+    let gen = args(&[
+        "generate",
+        "--method",
+        "random",
+        "--objects",
+        "builtin:primitives",
+        "-n",
+        "40",
+        "--seed",
+        "3",
+        "--out",
+        p(&file),
+        "--threads",
+        "1",
+    ]);
+    run_ok(&gen);
+    let want = std::fs::read(&file).unwrap();
+    std::fs::remove_file(&file).unwrap();
+    let o = with_file_size_limit(want.len() as u64 / 1024 / 2, &gen);
+    let said = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{said}");
+    assert!(said.contains("random.jsonl: cannot write"), "{said}");
+    no_torn_record(&file);
+    run_ok(&gen);
+    assert!(
+        std::fs::read(&file).unwrap() == want,
+        "the rerun after a failed write differs"
+    );
+}
