@@ -48,7 +48,9 @@ pub fn run(a: ImportArgs) -> Result<i32> {
         text.push_str(&serde_json::to_string(r)?);
         text.push('\n');
     }
-    std::fs::write(&a.out, text).with_context(|| format!("{}: cannot write", a.out.display()))?;
+    // Whole files, renamed into place: an interrupted import never leaves a torn grasp
+    // file that `eval` would read.
+    harness::fsutil::write_atomic(&a.out, text.as_bytes())?;
     if !imported.objects.is_empty() {
         let manifest = a.out.with_extension("objects.toml");
         let mut m = format!("name = \"{}\"\n", source.name());
@@ -64,8 +66,7 @@ pub fn run(a: ImportArgs) -> Result<i32> {
                 m.push_str(&format!("category = {}\n", toml_str(c)));
             }
         }
-        std::fs::write(&manifest, m)
-            .with_context(|| format!("{}: cannot write", manifest.display()))?;
+        harness::fsutil::write_atomic(&manifest, m.as_bytes())?;
         eprintln!(
             "objects: {} ({})",
             manifest.display(),
@@ -79,7 +80,15 @@ pub fn run(a: ImportArgs) -> Result<i32> {
         imported.skipped.len(),
         a.out.display()
     );
-    Ok(if imported.records.is_empty() { 1 } else { 0 })
+    if imported.records.is_empty() {
+        eprintln!(
+            "error: nothing imported from {}: is it what `--from {}` reads? `graspbench methods` lists each source's files",
+            a.path.display(),
+            source.name()
+        );
+        return Ok(1);
+    }
+    Ok(0)
 }
 
 /// `path` relative to `base` when it lies below it, else absolute.

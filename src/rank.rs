@@ -15,7 +15,8 @@ pub struct RankArgs {
     /// Object manifest (.toml/.json) or a built-in set (builtin:ho3d).
     #[arg(long)]
     objects: String,
-    /// Grasp records, JSON Lines (graspbench.grasp/v1); right `open` hands (and `mano` ones with flat_hand_mean) are scored.
+    /// Grasp records, JSON Lines (graspbench.grasp/v1); right `open` hands, `mano` ones
+    /// with flat_hand_mean, and `mesh` ones with MANO's topology (with --mano-dir) are scored.
     #[arg(long)]
     grasps: PathBuf,
     /// The ranked copy of the records (JSON Lines); a rerun resumes it.
@@ -40,6 +41,10 @@ pub struct RankArgs {
     /// Worker threads (default: all cores); the scores do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
+    /// Folder with MANO_RIGHT .pkl (or .npz), whose J_regressor places a mesh hand's
+    /// joints (default: $GRASPBENCH_MANO_DIR).
+    #[arg(long)]
+    mano_dir: Option<PathBuf>,
 }
 
 pub fn run(a: RankArgs) -> Result<i32> {
@@ -58,6 +63,7 @@ pub fn run(a: RankArgs) -> Result<i32> {
         seed: a.seed,
         noise,
     };
+    check_grasps(&a.grasps)?;
     let objects = ObjectSet::open(&a.objects)?;
     let device = ghop::device("cpu")?;
     let (prior, sha) = match &a.weights {
@@ -82,6 +88,12 @@ pub fn run(a: RankArgs) -> Result<i32> {
         &a.out,
         &identity(&sha, &opts),
         &opts,
+        &harness::hand::HandContext::new(
+            a.grasps.parent().map(PathBuf::from).unwrap_or_default(),
+            a.mano_dir
+                .clone()
+                .or_else(|| std::env::var_os("GRASPBENCH_MANO_DIR").map(PathBuf::from)),
+        ),
         threads,
         &bar,
     )?;
@@ -103,4 +115,34 @@ pub fn run(a: RankArgs) -> Result<i32> {
         a.out.display()
     );
     Ok(if report.scored == 0 { 1 } else { 0 })
+}
+
+/// Refuses a --grasps with no grasp record before the prior is loaded: ranking copies
+/// lines that are not records as they are, so a wrong file would come back unscored.
+fn check_grasps(path: &std::path::Path) -> Result<()> {
+    let mut first_error = None;
+    let reader = harness::grasp::GraspReader::open(path).map_err(|e| {
+        anyhow::anyhow!(
+            "{e}; --grasps takes the grasp file (graspbench.grasp/v1 JSON Lines) that `eval` reads"
+        )
+    })?;
+    for line in reader {
+        let line = line?;
+        match line.record {
+            Ok(_) => return Ok(()),
+            Err(e) => {
+                first_error.get_or_insert(format!("line {}: {e}", line.line));
+            }
+        }
+    }
+    match first_error {
+        Some(e) => bail!(
+            "{}: no line is a grasp record ({e}); --grasps takes graspbench.grasp/v1 JSON Lines, as `eval` does",
+            path.display()
+        ),
+        None => bail!(
+            "{}: the grasp file has no records; --grasps takes graspbench.grasp/v1 JSON Lines, as `eval` does",
+            path.display()
+        ),
+    }
 }

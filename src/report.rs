@@ -18,7 +18,7 @@ pub struct ReportArgs {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Also show each method's best and worst --rank-fraction of grasps by this column
-    /// (e.g. `score`, G-HOP's ranking: its Tab. 3).
+    /// (e.g. `score`, G-HOP's ranking: its Tab. 3), ranked within each object.
     #[arg(long)]
     rank_by: Option<String>,
     #[arg(long, default_value_t = 0.1)]

@@ -70,18 +70,98 @@ pub fn record_pose(rec: &GraspRecord, prior: &Prior) -> Result<(Tensor, Tensor)>
             tr.len()
         );
     }
+    let j0 = prior.hand.rest_joint(0);
+    // x_h = R^T (x_g - (J0 + transl)) + J0.
+    let wrist_g: [f64; 3] = [0, 1, 2].map(|k| j0[k] + tr[k]);
+    let m = object_to_hand(rec, r, wrist_g, j0)?;
+    let dev = &prior.device;
+    Ok((
+        Tensor::from_vec(to_f32(&m), (1, 4, 4), dev)?,
+        Tensor::from_vec(to_f32(&art), (1, 45), dev)?,
+    ))
+}
+
+/// The record's object -> hand transform (`[1, 4, 4]`) and its hand's 21 keypoints in
+/// the template frame (`[1, 21, 3]`), for a hand known by its keypoints in the grasp
+/// frame (a mesh hand: [`harness::hand::mano_mesh`]). The palm gives the hand's
+/// rotation: MANO moves the wrist and the four finger bases rigidly with the wrist
+/// joint, so the axes from wrist to middle base and from pinky base to index base (made
+/// orthogonal) turn the template's into the grasp's exactly; the wrist goes to the
+/// template's wrist, as [`record_pose`] puts it.
+pub fn keypoint_record_pose(
+    rec: &GraspRecord,
+    keypoints_g: &[[f64; 3]],
+    prior: &Prior,
+) -> Result<(Tensor, Tensor)> {
+    if keypoints_g.len() != 21 {
+        bail!(
+            "grasp `{}`: {} hand keypoints, not 21",
+            rec.id,
+            keypoints_g.len()
+        );
+    }
+    // Keypoints 0, 5, 9, 17 (wrist, index, middle, pinky bases) are MANO joints 0, 1, 4, 7.
+    let rest = |j| prior.hand.rest_joint(j);
+    let frame_r = palm_frame(rest(0), rest(1), rest(4), rest(7));
+    let [w, i, m, p] = [0, 5, 9, 17].map(|k| keypoints_g[k]);
+    let frame_g = palm_frame(w, i, m, p)
+        .ok_or_else(|| anyhow::anyhow!("grasp `{}`: the hand's palm keypoints are degenerate (wrist and finger bases on a line)", rec.id))?;
+    let frame_r = frame_r.expect("the template's palm spans a plane");
+    // R = F_g F_r^T turns template directions into grasp ones.
+    let r: [[f64; 3]; 3] = std::array::from_fn(|a| {
+        std::array::from_fn(|b| (0..3).map(|k| frame_g[k][a] * frame_r[k][b]).sum())
+    });
+    let m = object_to_hand(rec, r, w, rest(0))?;
+    let points: Vec<f32> = keypoints_g
+        .iter()
+        .flat_map(|x| {
+            let d = [0, 1, 2].map(|k| x[k] - w[k]);
+            (0..3).map(move |a| ((0..3).map(|k| r[k][a] * d[k]).sum::<f64>() + rest(0)[a]) as f32)
+        })
+        .collect();
+    let dev = &prior.device;
+    Ok((
+        Tensor::from_vec(to_f32(&m), (1, 4, 4), dev)?,
+        Tensor::from_vec(points, (1, 21, 3), dev)?,
+    ))
+}
+
+/// Orthonormal palm axes (rows): wrist -> middle base, then pinky base -> index base made
+/// orthogonal to it, then their cross product; `None` when they span no plane.
+fn palm_frame(
+    wrist: [f64; 3],
+    index: [f64; 3],
+    middle: [f64; 3],
+    pinky: [f64; 3],
+) -> Option<[[f64; 3]; 3]> {
+    use harness::mesh::{cross, dot, sub};
+    let unit = |v: [f64; 3]| {
+        let n = dot(v, v).sqrt();
+        (n > 1e-6).then(|| v.map(|c| c / n))
+    };
+    let e1 = unit(sub(middle, wrist))?;
+    let u = sub(index, pinky);
+    let e2 = unit(sub(u, e1.map(|c| c * dot(u, e1))))?;
+    Some([e1, e2, cross(e1, e2)])
+}
+
+/// `[R^T, J0 - R^T wrist_g]` (grasp -> template, the wrist at the template's `j0`) after
+/// the record's object pose (object -> grasp), row-major 4x4.
+fn object_to_hand(
+    rec: &GraspRecord,
+    r: [[f64; 3]; 3],
+    wrist_g: [f64; 3],
+    j0: [f64; 3],
+) -> Result<[f64; 16]> {
     let obj = rec
         .pose()
         .map_err(|e| anyhow::anyhow!("grasp `{}`: object_pose: {e}", rec.id))?;
-    let j0 = prior.hand.rest_joint(0);
-    // Hand part: x_h = R^T x_g + (J0 - R^T (J0 + transl)); then x_g = P x_o.
-    let q: [f64; 3] = [0, 1, 2].map(|k| j0[k] + tr[k]);
     let mut a = [[0f64; 4]; 3];
     for i in 0..3 {
         let mut rq = 0.0;
         for j in 0..3 {
             a[i][j] = r[j][i];
-            rq += r[j][i] * q[j];
+            rq += r[j][i] * wrist_g[j];
         }
         a[i][3] = j0[i] - rq;
     }
@@ -93,12 +173,11 @@ pub fn record_pose(rec: &GraspRecord, prior: &Prior) -> Result<(Tensor, Tensor)>
         m[4 * i + 3] = (0..3).map(|k| a[i][k] * obj.translation[k]).sum::<f64>() + a[i][3];
     }
     m[15] = 1.0;
-    let dev = &prior.device;
-    let to_f32 = |v: &[f64]| v.iter().map(|&a| a as f32).collect::<Vec<_>>();
-    Ok((
-        Tensor::from_vec(to_f32(&m), (1, 4, 4), dev)?,
-        Tensor::from_vec(to_f32(&art), (1, 45), dev)?,
-    ))
+    Ok(m)
+}
+
+fn to_f32(v: &[f64]) -> Vec<f32> {
+    v.iter().map(|&a| a as f32).collect()
 }
 
 /// Grids of `records` (each object's SDF computed once), in record order, and the

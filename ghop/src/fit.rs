@@ -24,8 +24,12 @@ pub fn frame_centre(hand: &TensorHand) -> [f64; 3] {
 
 /// The 20-channel skeletal field `[B, 20, 16, 16, 16]` of articulations `[B, 45]`.
 pub fn field_of(hand: &TensorHand, articulation: &Tensor) -> Result<Tensor> {
-    let posed = hand.forward(articulation)?;
-    skeletal_field(&h_to_n(&posed.keypoints, frame_centre(hand))?)
+    keypoints_field(hand, &hand.forward(articulation)?.keypoints)
+}
+
+/// The skeletal field of 21 keypoints `[B, 21, 3]` in `hand`'s template frame (m).
+pub fn keypoints_field(hand: &TensorHand, keypoints_h: &Tensor) -> Result<Tensor> {
+    skeletal_field(&h_to_n(keypoints_h, frame_centre(hand))?)
 }
 
 /// G-HOP's fit loss of articulations `[B, 45]` to target fields `[B, 20, 16, 16, 16]`.

@@ -51,8 +51,13 @@ impl FirstStage<'_> {
 
 /// The hand channels: the skeletal field normalised as `cfg.field_norm` says.
 pub fn hand_channels(cfg: &GhopConfig, hand: &TensorHand, articulation: &Tensor) -> Result<Tensor> {
+    field_channels(cfg, &field_of(hand, articulation)?)
+}
+
+/// A skeletal field `[B, 20, 16^3]` normalised as `cfg.field_norm` says.
+fn field_channels(cfg: &GhopConfig, field: &Tensor) -> Result<Tensor> {
     let [m, s] = cfg.field_norm;
-    field_of(hand, articulation)?.affine(1.0 / s, -m / s)
+    field.affine(1.0 / s, -m / s)
 }
 
 /// The grid `[B, C, 16^3]` of an object under object -> hand transforms `[B, 4, 4]`
@@ -68,6 +73,21 @@ pub fn build(
     object_to_hand: &Tensor,
     articulation: &Tensor,
 ) -> Result<Tensor> {
+    let field = field_of(hand, articulation)?;
+    build_with_field(cfg, first, hand, sdf_u, norm, object_to_hand, &field)
+}
+
+/// [`build`] with the hand given as its skeletal field `[B, 20, 16^3]` (e.g. of a mesh
+/// hand's keypoints, [`crate::fit::keypoints_field`]) instead of an articulation.
+pub fn build_with_field(
+    cfg: &GhopConfig,
+    first: &FirstStage,
+    hand: &TensorHand,
+    sdf_u: &Tensor,
+    norm: &Normalisation,
+    object_to_hand: &Tensor,
+    field: &Tensor,
+) -> Result<Tensor> {
     let b = object_to_hand.dim(0)?;
     let sdf_u = if sdf_u.dim(0)? == b {
         sdf_u.clone()
@@ -78,7 +98,7 @@ pub fn build(
     };
     let n_to_u = n_to_u_from_object_to_hand(object_to_hand, norm, frame_centre(hand))?;
     let obj = first.encode(&sdf_to_n(&sdf_u, &n_to_u)?)?;
-    Tensor::cat(&[&obj, &hand_channels(cfg, hand, articulation)?], 1)
+    Tensor::cat(&[&obj, &field_channels(cfg, field)?], 1)
 }
 
 /// A decoded grid taken apart: the object's SDF in `n` (`[B, 1, R^3]`, `[-1, 1]` as

@@ -18,10 +18,11 @@
 //! object: the validity figures of `eval`'s summary pair grasps within an object.
 
 use harness::grasp::GraspRecord;
+use harness::hand::HandContext;
 use harness::{Error, Result};
 use sha2::{Digest, Sha256};
 
-use crate::dataset::record_pose;
+use crate::dataset::{keypoint_record_pose, record_pose};
 use crate::interaction;
 use crate::prior::{rank_scores, Prior};
 use crate::synth::ObjectCondition;
@@ -92,27 +93,64 @@ impl<'a> ObjectRanker<'a> {
 
     /// The ranking score of one record of this object. Its hand enters the prior's
     /// frame as the training grids' do ([`record_pose`]: right `open` hands, or right
-    /// `mano` hands with `flat_hand_mean`; the object pose applied), so a hand the prior
-    /// cannot take is an error naming why.
-    pub fn score(&self, rec: &GraspRecord, opts: &RankOptions) -> Result<f64> {
+    /// `mano` hands with `flat_hand_mean`; the object pose applied), or, for a right mesh
+    /// hand with MANO's topology, as its keypoints through the MANO model in `hands`
+    /// ([`keypoint_record_pose`]); a hand the prior cannot take is an error naming why.
+    pub fn score(&self, rec: &GraspRecord, hands: &HandContext, opts: &RankOptions) -> Result<f64> {
         let fail = |e: anyhow::Error| Error::input(format!("G-HOP ranking: {e:#}"));
-        let (object_to_hand, articulation) = record_pose(rec, self.prior).map_err(fail)?;
         let (p, c) = (self.prior, &self.condition);
-        let grid = interaction::build(
+        let tensor = |e: candle_core::Error| fail(e.into());
+        let (object_to_hand, field) = if rec.hand.model == "mesh" {
+            let keypoints = mesh_keypoints(rec, hands)?;
+            let (m, keypoints_h) = keypoint_record_pose(rec, &keypoints, p).map_err(fail)?;
+            (
+                m,
+                crate::fit::keypoints_field(&p.hand, &keypoints_h).map_err(tensor)?,
+            )
+        } else {
+            let (m, articulation) = record_pose(rec, p).map_err(fail)?;
+            (
+                m,
+                crate::fit::field_of(&p.hand, &articulation).map_err(tensor)?,
+            )
+        };
+        let grid = interaction::build_with_field(
             &p.cfg,
             &p.first_stage(),
             &p.hand,
             &c.sdf_u,
             &c.norm,
             &object_to_hand,
-            &articulation,
+            &field,
         )
-        .map_err(|e| fail(e.into()))?;
+        .map_err(tensor)?;
         let seed = noise_seed(opts, &self.object, &rec.id);
         let scores = rank_scores(p, &grid, &c.cond, &opts.steps, opts.draws, &[seed])
             .map_err(|e| fail(e.into()))?;
         Ok(scores[0])
     }
+}
+
+/// A right mesh hand's 21 keypoints in the grasp frame, from the user's MANO model.
+fn mesh_keypoints(rec: &GraspRecord, hands: &HandContext) -> Result<Vec<[f64; 3]>> {
+    let side = harness::hand::mano::Side::parse(rec.hand.side.as_deref())?;
+    if side != harness::hand::mano::Side::Right {
+        return Err(Error::input(
+            "G-HOP ranking: the prior takes right hands; this mesh hand is a left one",
+        ));
+    }
+    if hands.mano_dir.is_none() {
+        return Err(Error::input(
+            "G-HOP ranking: a mesh hand's joints come from MANO's J_regressor: give --mano-dir (or set GRASPBENCH_MANO_DIR) with MANO_RIGHT.pkl",
+        ));
+    }
+    let mano = hands
+        .mano(side)
+        .map_err(|e| Error::input(format!("G-HOP ranking: a mesh hand's joints: {e}")))?;
+    let hand = harness::hand::hand_model("mesh")?.build(&rec.hand, hands)?;
+    let mesh = harness::Mesh::new(hand.vertices, hand.open_faces);
+    harness::hand::mano_mesh::keypoints(&mesh, &mano)
+        .map_err(|e| Error::input(format!("G-HOP ranking: {e}")))
 }
 
 /// What [`rank_file`] did.
@@ -151,6 +189,7 @@ pub fn rank_file(
     out: &std::path::Path,
     ranking: &serde_json::Value,
     opts: &RankOptions,
+    hands: &HandContext,
     threads: usize,
     progress: &dyn harness::pipeline::Progress,
 ) -> Result<RankReport> {
@@ -189,7 +228,7 @@ pub fn rank_file(
         let Ok(mut rec) = harness::grasp::parse_line(line) else {
             return (line.to_string(), false);
         };
-        let result = ranker(&rec.object).and_then(|r| r.score(&rec, opts));
+        let result = ranker(&rec.object).and_then(|r| r.score(&rec, hands, opts));
         let mut meta = match rec.meta.take() {
             Some(serde_json::Value::Object(m)) => m,
             None => serde_json::Map::new(),

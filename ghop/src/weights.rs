@@ -80,6 +80,96 @@ pub fn official_config_path(ckpt: &Path) -> Option<PathBuf> {
     above.into_iter().chain([beside]).find(|p| p.is_file())
 }
 
+/// The largest checkpoint member read (4 GiB): G-HOP's largest tensor is a few
+/// hundred MiB.
+pub const MAX_CKPT_MEMBER_BYTES: u64 = 4 << 30;
+
+/// The tensors of a torch zip checkpoint's `state_dict`, each checked to fit in its
+/// storage member before it is read, and every member within
+/// [`MAX_CKPT_MEMBER_BYTES`] and what its compressed bytes can hold.
+pub fn read_ckpt(path: &Path) -> Result<Vec<(String, candle_core::Tensor)>> {
+    let unreadable = || {
+        format!(
+            "{}: not a readable PyTorch checkpoint with a state_dict",
+            path.display()
+        )
+    };
+    let members = harness::io::zipped::members(path, MAX_CKPT_MEMBER_BYTES)?;
+    for m in members.iter().filter(|m| m.name.ends_with("data.pkl")) {
+        let pickle = harness::io::zipped::read_named(path, &m.name, MAX_CKPT_MEMBER_BYTES)?;
+        check_pickle(&pickle).with_context(|| {
+            format!(
+                "{}: `{}` is damaged: save the checkpoint again",
+                path.display(),
+                m.name
+            )
+        })?;
+    }
+    let infos = candle_core::pickle::read_pth_tensor_info(path, false, Some("state_dict"))
+        .with_context(unreadable)?;
+    for info in &infos {
+        let need = info
+            .layout
+            .dims()
+            .iter()
+            .try_fold(1usize, |n, &d| n.checked_mul(d))
+            .and_then(|n| n.checked_mul(info.dtype.size_in_bytes()))
+            .and_then(|n| n.checked_add(info.layout.start_offset()));
+        let have = members.iter().find(|m| m.name == info.path).map(|m| m.size);
+        if let (Some(have), Some(need)) = (have, need) {
+            if need as u64 <= have {
+                continue;
+            }
+        }
+        bail!(
+            "{}: tensor `{}` of shape {:?} needs {} bytes of storage `{}`, which has {}: \
+             the checkpoint is damaged; save it again",
+            path.display(),
+            info.name,
+            info.layout.dims(),
+            need.map_or("more than 2^64".into(), |n| n.to_string()),
+            info.path,
+            have.map_or("none".into(), |n| n.to_string()),
+        );
+    }
+    candle_core::pickle::read_all_with_key(path, Some("state_dict")).with_context(unreadable)
+}
+
+/// Refuses a checkpoint pickle that candle's reader (0.9) would overflow on: an integer
+/// wider than 8 bytes, or a tensor at a negative or huge storage offset. It must also be
+/// a pickle our bounded reader reads ([`harness::io::pickle::parse`]).
+fn check_pickle(bytes: &[u8]) -> Result<()> {
+    use harness::io::pickle::PyValue;
+    let (_, ops) = repugnant_pickle::parse_ops::<()>(bytes)
+        .map_err(|_| anyhow::anyhow!("not a readable pickle"))?;
+    if ops
+        .iter()
+        .any(|op| matches!(op, repugnant_pickle::ops::PickleOp::LONG1(b) if b.len() > 8))
+    {
+        bail!("an integer wider than 8 bytes");
+    }
+    let top = harness::io::pickle::parse(bytes).map_err(anyhow::Error::msg)?;
+    let mut pending = vec![&top];
+    while let Some(v) = pending.pop() {
+        match v {
+            PyValue::Object { class, state } if class == "torch._utils._rebuild_tensor_v2" => {
+                match &**state {
+                    PyValue::Tuple(args) => match args.get(1) {
+                        Some(PyValue::Int(offset)) if (0..1 << 48).contains(offset) => {}
+                        _ => bail!("a tensor whose storage offset is not a small integer"),
+                    },
+                    _ => bail!("a tensor without its arguments"),
+                }
+            }
+            PyValue::Object { state, .. } => pending.push(state),
+            PyValue::List(items) | PyValue::Tuple(items) => pending.extend(items),
+            PyValue::Dict(entries) => pending.extend(entries.iter().flat_map(|(k, v)| [k, v])),
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
 /// Networks of `cfg` with the parameters of an official PyTorch Lightning checkpoint
 /// (`.ckpt`: a torch zip pickle whose `state_dict` holds `glide_model.*` and
 /// `ae.model.*`, the names our networks use). Every parameter must be there with its
@@ -89,13 +179,7 @@ pub fn load_ckpt(
     cfg: &GhopConfig,
     device: &Device,
 ) -> Result<(VarMap, UNet3d, Option<VqVae>, CkptReport)> {
-    let tensors =
-        candle_core::pickle::read_all_with_key(path, Some("state_dict")).with_context(|| {
-            format!(
-                "{}: not a readable PyTorch checkpoint with a state_dict",
-                path.display()
-            )
-        })?;
+    let tensors = read_ckpt(path)?;
     let (varmap, unet, vq) = build_on_varmap(cfg, device)?;
     let mut by_name: std::collections::HashMap<String, candle_core::Tensor> =
         tensors.into_iter().collect();

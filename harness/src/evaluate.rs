@@ -8,7 +8,7 @@ use crate::error::{Error, Result};
 use crate::geometry::parity::{Precision, TrimeshContains};
 use crate::geometry::{Inside, ParityMesh, SurfaceMesh, WindingMesh};
 use crate::grasp::GraspRecord;
-use crate::hand::{hand_model, HandContext, HandMesh};
+use crate::hand::{hand_model, sanity, HandContext, HandMesh};
 use crate::mesh::{norm, Aabb, Mesh, Vec3};
 use crate::metrics::volume::{box_grid_volume, filled_volume, shell_volume, Solid};
 use crate::metrics::{contact, depth, VertexFacts};
@@ -188,7 +188,7 @@ impl<'a> Evaluator<'a> {
     fn object(&self, id: &str) -> Result<Arc<PreparedObject>> {
         let i = self.objects.position(id).ok_or_else(|| {
             Error::input(format!(
-                "unknown object `{id}`: it is not in the object set `{}` ({})",
+                "unknown object `{id}`: it is not in the object set `{}` ({}): fix the record's `object`, or pass the set that has it with --objects",
                 self.objects.name, self.objects.source
             ))
         })?;
@@ -220,7 +220,12 @@ impl<'a> Evaluator<'a> {
             .as_deref()
             .unwrap_or(&rec.hand.model);
         let hand = hand_model(model_name).and_then(|m| m.build(&rec.hand, ctx))?;
-        self.evaluate_hand(&rec.object, &pose, &hand)
+        let object = self.object(&rec.object)?;
+        check_hand(&hand)?;
+        // Units are checked for records only: `evaluate_hand` also scores made-up meshes.
+        sanity::check_size(&hand)?;
+        sanity::check_reach(&hand, &rec.object, &object.mesh.aabb(), &pose)?;
+        score(self, &object, &pose, &hand)
     }
 
     /// Scores a hand that is already a mesh, with the object placed by `pose`.

@@ -1,6 +1,6 @@
 //! Grasp records (`graspbench.grasp/v1`, JSON Lines) and their streaming reader.
 
-use std::io::{BufRead, BufReader};
+use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -147,7 +147,10 @@ impl PoseSpec {
             (None, None, None) => Pose::IDENTITY.rotation,
         };
         if let Some(defect) = Pose::rotation_defect(&rotation) {
-            return Err(Error::input(format!("object_pose: {defect}")));
+            return Err(Error::input(format!(
+                "object_pose: {defect}: give a rotation (orthonormal rows to 1e-4, determinant +1); \
+                 an object's scale belongs in the manifest's `scale`"
+            )));
         }
         let translation = self.translation.unwrap_or([0.0; 3]);
         if translation.iter().any(|c| !c.is_finite()) {
@@ -211,11 +214,19 @@ pub struct GraspLine {
     pub record: std::result::Result<GraspRecord, String>,
 }
 
+/// The longest grasp-file line kept, its line end included (64 MiB): a record is a few
+/// kilobytes, so a longer line is not one. It fails as a grasp (the rest of it is read
+/// past, not kept) and the next lines are read as usual.
+pub const MAX_LINE_BYTES: usize = 64 << 20;
+
 /// Streams a JSON Lines grasp file; blank lines are skipped.
 pub struct GraspReader {
     path: PathBuf,
-    lines: std::io::Lines<BufReader<std::fs::File>>,
+    input: Box<dyn BufRead + Send>,
     line: usize,
+    buf: Vec<u8>,
+    /// The line just read was over [`MAX_LINE_BYTES`].
+    too_long: bool,
 }
 
 impl GraspReader {
@@ -223,16 +234,65 @@ impl GraspReader {
     pub fn open(path: &Path) -> Result<GraspReader> {
         let f = std::fs::File::open(path)
             .map_err(|e| Error::file(path, format!("cannot open the grasp file: {e}")))?;
-        Ok(GraspReader {
+        Ok(GraspReader::from_reader(path, BufReader::new(f)))
+    }
+
+    /// Reads grasp lines from `input`; `path` names it in errors and is the folder that
+    /// `mesh` hands are relative to.
+    pub fn from_reader(path: &Path, input: impl BufRead + Send + 'static) -> GraspReader {
+        GraspReader {
             path: path.to_path_buf(),
-            lines: BufReader::new(f).lines(),
+            input: Box::new(input),
             line: 0,
-        })
+            // Reserved, not touched: a long line is never copied while it grows, so the
+            // memory it takes is its length, at most the limit.
+            buf: Vec::with_capacity(MAX_LINE_BYTES),
+            too_long: false,
+        }
     }
 
     /// The grasp file's path; `mesh` hands and `v_template`s are relative to its folder.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// The next line into `self.buf` without its line end; `Ok(false)` at the end of the
+    /// file. A line over [`MAX_LINE_BYTES`] is read past to its end, and `self.buf` left
+    /// empty with `self.too_long` set.
+    fn read_line(&mut self) -> std::io::Result<bool> {
+        self.buf.clear();
+        self.too_long = false;
+        let n = (&mut self.input)
+            .take(MAX_LINE_BYTES as u64)
+            .read_until(b'\n', &mut self.buf)?;
+        if n == MAX_LINE_BYTES && !self.buf.ends_with(b"\n") {
+            self.buf.clear();
+            self.too_long = true;
+            loop {
+                let block = self.input.fill_buf()?;
+                if block.is_empty() {
+                    break;
+                }
+                match block.iter().position(|&b| b == b'\n') {
+                    Some(i) => {
+                        self.input.consume(i + 1);
+                        break;
+                    }
+                    None => {
+                        let len = block.len();
+                        self.input.consume(len);
+                    }
+                }
+            }
+            return Ok(true);
+        }
+        if self.buf.ends_with(b"\n") {
+            self.buf.pop();
+            if self.buf.ends_with(b"\r") {
+                self.buf.pop();
+            }
+        }
+        Ok(n > 0)
     }
 }
 
@@ -241,19 +301,55 @@ impl Iterator for GraspReader {
 
     fn next(&mut self) -> Option<Self::Item> {
         loop {
-            let text = match self.lines.next()? {
-                Ok(t) => t,
-                Err(e) => return Some(Err(Error::line(&self.path, self.line + 1, e))),
-            };
+            let read = self.read_line();
             self.line += 1;
+            let failed = |why: String| {
+                Some(Ok(GraspLine {
+                    line: self.line,
+                    record: Err(why),
+                }))
+            };
+            let text = match read {
+                Ok(false) => return None,
+                Ok(true) if self.too_long => {
+                    return failed(format!(
+                    "the line is longer than {} MiB, the limit of a grasp record: is this a grasp \
+                         file (JSON Lines, one record a line)? Split it into one record a line",
+                    MAX_LINE_BYTES >> 20
+                ))
+                }
+                Ok(true) => match std::str::from_utf8(&self.buf) {
+                    Ok(t) => t,
+                    Err(e) => {
+                        return failed(format!(
+                            "not UTF-8 text ({e}): save the grasp file as UTF-8"
+                        ))
+                    }
+                },
+                Err(e) => return Some(Err(Error::line(&self.path, self.line, e))),
+            };
             if text.trim().is_empty() {
                 continue;
             }
             return Some(Ok(GraspLine {
                 line: self.line,
-                record: parse_line(&text),
+                record: parse_line(text),
             }));
         }
+    }
+}
+
+/// What to do with a line that is not a JSON object at all: most often a table (CSV,
+/// TSV) given where a grasp file goes.
+fn not_json_hint(text: &str) -> &'static str {
+    let t = text.trim_start();
+    if t.starts_with('{') {
+        ""
+    } else if t.contains(',') || t.contains('\t') {
+        "; the line looks like CSV, not JSON: a grasp file holds one graspbench.grasp/v1 JSON \
+         record a line; convert the table, or read it with `graspbench import`"
+    } else {
+        "; a grasp file holds one graspbench.grasp/v1 JSON record a line"
     }
 }
 
@@ -265,7 +361,7 @@ pub fn parse_line(text: &str) -> std::result::Result<GraspRecord, String> {
                 "not valid JSON ({e}); NaN and Infinity are not JSON numbers: write finite values"
             )
         } else {
-            format!("not a valid grasp record: {e}")
+            format!("not a valid grasp record: {e}{}", not_json_hint(text))
         }
     })?;
     if let Some(s) = &rec.schema {

@@ -82,7 +82,7 @@ impl Mesh {
         if self.vertices.is_empty() || self.faces.is_empty() {
             return Err(Error::mesh(
                 what,
-                "the mesh is empty (no vertices or no faces)",
+                "the mesh is empty (no vertices or no faces): is the file an OBJ, PLY or STL mesh with faces?",
             ));
         }
         if let Some(i) = self

@@ -263,8 +263,13 @@ impl ObjectSet {
     ) -> std::result::Result<ObjectSet, String> {
         let mut index = HashMap::new();
         for (i, o) in objects.iter().enumerate() {
-            if index.insert(o.id.clone(), i).is_some() {
-                return Err(format!("object id `{}` is listed twice", o.id));
+            if let Some(first) = index.insert(o.id.clone(), i) {
+                return Err(format!(
+                    "object id `{}` is listed twice (objects {} and {}): ids must be unique; rename or remove one",
+                    o.id,
+                    first + 1,
+                    i + 1
+                ));
             }
         }
         Ok(ObjectSet {
@@ -294,15 +299,40 @@ impl ObjectSpec {
             MeshSource::File { path, .. } if !path.exists() => Err(Error::file(
                 path,
                 format!(
-                    "mesh of object `{}` not found (mesh paths are relative to the manifest)",
+                    "mesh of object `{}` not found: mesh paths are relative to the manifest's folder; fix its `mesh` or add the file",
                     self.id
                 ),
             )),
-            MeshSource::File { path, scale } => load_mesh(path, *scale),
+            MeshSource::File { path, scale } => {
+                let mesh = load_mesh(path, *scale)?;
+                check_size(&self.id, path, &mesh)?;
+                Ok(mesh)
+            }
             MeshSource::Builtin(b) => Ok(b.mesh()),
             MeshSource::InMemory(m) => Ok(m.as_ref().clone()),
         }
     }
+}
+
+/// The longest side an object a hand holds can have (m): ten times a large hand-held
+/// object's metre, so that a mesh in millimetres (a 10 cm mug read as 100 m) or
+/// centimetres is refused and any real object passes.
+pub const MAX_OBJECT_EXTENT_M: f64 = 10.0;
+
+fn check_size(id: &str, path: &Path, mesh: &Mesh) -> Result<()> {
+    let b = mesh.aabb();
+    let extent = (0..3).map(|k| b.max[k] - b.min[k]).fold(0.0, f64::max);
+    if extent <= MAX_OBJECT_EXTENT_M {
+        return Ok(());
+    }
+    Err(Error::file(
+        path,
+        format!(
+            "object `{id}` is {extent:.1} m long (its bounding box's longest side, after `scale`): \
+             it looks like millimetres or centimetres; graspbench expects metres: set the object's \
+             `scale` in the manifest (0.001 for millimetres, 0.01 for centimetres)"
+        ),
+    ))
 }
 
 /// `ycb/025_mug` -> `mug`: the id's last part without a leading number.

@@ -608,7 +608,11 @@ impl Sweep {
                     self.config
                         .at(
                             &m.origin,
-                            format!("cannot read the grasp file {}: {e}", m.grasps.display()),
+                            format!(
+                                "cannot read the grasp file {}: {e}; a sweep scores grasp files (relative to its config): \
+                                 write this one first (`graspbench generate` or `graspbench import`) or fix the path",
+                                m.grasps.display()
+                            ),
                         )
                         .to_string()
                 })

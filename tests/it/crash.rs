@@ -6,7 +6,6 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::Instant;
 
 use harness::rng::SplitMix64;
 
@@ -48,47 +47,114 @@ fn run_ok(args: &[String]) {
     assert!(o.status.success(), "{args:?}: {}", text(&o));
 }
 
+/// Bytes of the files under `root` while a run writes there (a temporary file may be
+/// renamed away between listing and reading it), lock files left out.
+fn bytes_under(dir: &Path) -> u64 {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    entries
+        .flatten()
+        .map(|e| {
+            let path = e.path();
+            match e.metadata() {
+                Ok(m) if m.is_dir() => bytes_under(&path),
+                Ok(m) if !path.to_string_lossy().ends_with(".lock") => m.len(),
+                _ => 0,
+            }
+        })
+        .sum()
+}
+
 /// Runs `args` once uninterrupted (after `reset`), then 20 times killed at a seeded
-/// moment within that run's time and rerun to the end: `compare`'s files must equal
-/// the uninterrupted run's every time. Returns how many kills landed before the
-/// killed run had finished.
+/// moment and rerun to the end: `compare`'s files must equal the uninterrupted run's
+/// every time. A moment is a share of the uninterrupted run's output, drawn by seed
+/// from [0, 1): the kill comes as soon as that much is written under `compare` (at
+/// once for a share of 0), so that it lands in the middle of the work whatever the
+/// machine's load. Returns how many kills came before the run had finished.
 fn killed_and_rerun(name: &str, args: &[String], compare: &Path, reset: &dyn Fn()) -> u64 {
     reset();
-    let started = Instant::now();
     run_ok(args);
-    let took = started.elapsed();
     let want = snapshot(compare);
     assert!(!want.is_empty(), "{name}: the run wrote nothing");
+    let total: u64 = want.values().map(|b| b.len() as u64).sum();
     let mut interrupted = 0;
     for seed in 0..KILLS {
         reset();
-        let at = took.mul_f64(SplitMix64::seeded(seed).next_f64());
+        let at = (total as f64 * SplitMix64::seeded(seed).next_f64()) as u64;
         let mut child = command(args).spawn().unwrap();
-        std::thread::sleep(at);
-        let finished = child.try_wait().unwrap().is_some();
+        let running = loop {
+            if child.try_wait().unwrap().is_some() {
+                break false;
+            }
+            if bytes_under(compare) >= at {
+                break true;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        };
         child.kill().unwrap();
         child.wait().unwrap();
-        interrupted += !finished as u64;
+        interrupted += running as u64;
         run_ok(args);
         let got = snapshot(compare);
         assert_eq!(
             got.keys().collect::<Vec<_>>(),
             want.keys().collect::<Vec<_>>(),
-            "{name}, seed {seed}: killed after {at:?} of {took:?}, the rerun left other files"
+            "{name}, seed {seed}: killed after {at} of {total} bytes, the rerun left other files"
         );
         for (file, bytes) in &want {
             assert!(
                 got[file] == *bytes,
-                "{name}, seed {seed}: killed after {at:?} of {took:?}, {} differs after the rerun",
+                "{name}, seed {seed}: killed after {at} of {total} bytes, {} differs after the rerun",
                 file.display()
             );
         }
     }
+    eprintln!("{name}: {interrupted} of {KILLS} kills came before the run's end");
     interrupted
 }
 
 fn args(list: &[&str]) -> Vec<String> {
     list.iter().map(|s| s.to_string()).collect()
+}
+
+/// `eval` of `grasps` into `out` under `grasptta`, no drop test, one thread (so that the
+/// results go out in several chunks).
+fn eval_args(grasps: &Path, out: &Path) -> Vec<String> {
+    args(&[
+        "eval",
+        "--objects",
+        "builtin:primitives",
+        "--grasps",
+        p(grasps),
+        "--out",
+        p(out),
+        "--protocol",
+        "grasptta",
+        "--no-sim",
+        "--threads",
+        "1",
+    ])
+}
+
+/// `generate --method random` of `n` grasps per built-in object into `file`, one thread.
+fn generate_args(file: &Path, n: usize, seed: u64) -> Vec<String> {
+    let (n, seed) = (n.to_string(), seed.to_string());
+    args(&[
+        "generate",
+        "--method",
+        "random",
+        "--objects",
+        "builtin:primitives",
+        "-n",
+        &n,
+        "--seed",
+        &seed,
+        "--out",
+        p(file),
+        "--threads",
+        "1",
+    ])
 }
 
 /// The demo's records on the built-in objects, copied `times` over with fresh ids: a
@@ -127,20 +193,7 @@ fn eval_killed_anywhere_resumes_to_the_same_bytes() {
     let dir = tempfile::tempdir().unwrap();
     let grasps = long_grasp_file(dir.path(), 8);
     let out = dir.path().join("out");
-    let a = args(&[
-        "eval",
-        "--objects",
-        "builtin:primitives",
-        "--grasps",
-        p(&grasps),
-        "--out",
-        p(&out),
-        "--protocol",
-        "grasptta",
-        "--no-sim",
-        "--threads",
-        "1",
-    ]);
+    let a = eval_args(&grasps, &out);
     let n = killed_and_rerun("eval", &a, &out, &reset(&out));
     assert!(n >= KILLS / 2, "only {n} of {KILLS} kills interrupted eval");
 }
@@ -150,21 +203,7 @@ fn generate_killed_anywhere_resumes_to_the_same_bytes() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("g");
     let file = out.join("random.jsonl");
-    let a = args(&[
-        "generate",
-        "--method",
-        "random",
-        "--objects",
-        "builtin:primitives",
-        "-n",
-        "40",
-        "--seed",
-        "3",
-        "--out",
-        p(&file),
-        "--threads",
-        "1",
-    ]);
+    let a = generate_args(&file, 40, 3);
     let n = killed_and_rerun("generate", &a, &out, &reset(&out));
     assert!(
         n >= KILLS / 2,
@@ -283,21 +322,7 @@ fn a_second_run_on_a_busy_folder_is_refused_naming_the_holder() {
     // Two real processes started together on one file: one is refused, never both
     // writing, and the file is the uninterrupted run's.
     let file = dir.path().join("together.jsonl");
-    let gen = args(&[
-        "generate",
-        "--method",
-        "random",
-        "--objects",
-        "builtin:primitives",
-        "-n",
-        "200",
-        "--seed",
-        "1",
-        "--out",
-        p(&file),
-        "--threads",
-        "1",
-    ]);
+    let gen = generate_args(&file, 200, 1);
     let spawn = || {
         let mut c = Command::new(env!("CARGO_BIN_EXE_graspbench"));
         c.args(&gen).stdout(Stdio::null()).stderr(Stdio::piped());
@@ -360,20 +385,7 @@ fn a_failed_write_exits_with_a_message_and_leaves_no_torn_record() {
     let dir = tempfile::tempdir().unwrap();
     let grasps = long_grasp_file(dir.path(), 8);
     let out = dir.path().join("out");
-    let a = args(&[
-        "eval",
-        "--objects",
-        "builtin:primitives",
-        "--grasps",
-        p(&grasps),
-        "--out",
-        p(&out),
-        "--protocol",
-        "grasptta",
-        "--no-sim",
-        "--threads",
-        "1",
-    ]);
+    let a = eval_args(&grasps, &out);
     run_ok(&a);
     let want = snapshot(&out);
     let full = want[Path::new("grasps.jsonl")].len() as u64;
@@ -398,21 +410,7 @@ fn a_failed_write_exits_with_a_message_and_leaves_no_torn_record() {
 
     // The same for a generated grasp file.
     let file = dir.path().join("g").join("random.jsonl");
-    let gen = args(&[
-        "generate",
-        "--method",
-        "random",
-        "--objects",
-        "builtin:primitives",
-        "-n",
-        "40",
-        "--seed",
-        "3",
-        "--out",
-        p(&file),
-        "--threads",
-        "1",
-    ]);
+    let gen = generate_args(&file, 40, 3);
     run_ok(&gen);
     let want = std::fs::read(&file).unwrap();
     std::fs::remove_file(&file).unwrap();

@@ -1,17 +1,6 @@
 //! `graspbench generate`, `methods` and `import` as a user runs them.
 
-use std::process::{Command, Output};
-
-fn graspbench(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_graspbench"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use crate::common::{graspbench, stderr};
 
 /// `graspbench generate --objects builtin:primitives --out OUT ARGS...`, which must
 /// succeed: the records written and the log.

@@ -5,6 +5,7 @@ mod common;
 mod crash;
 mod data;
 mod engines;
+mod errors;
 mod generate;
 mod hand_export;
 mod html_browser;

@@ -178,52 +178,76 @@ fn demo_results_in_every_format() {
         assert!(!html.contains(external), "references {external}");
     }
 
-    // G-HOP Tab. 3's rows: the best and worst 10% of ghop's grasps by its ranking score
-    // (lower is better): one grasp each of ten, whose max depth is that grasp's.
-    let ranked_out = dir.path().join("ranked.json");
-    ok(&graspbench(&[
-        "report",
-        p(&strict),
-        "--rank-by",
-        "score",
-        "--format",
-        "json",
-        "--out",
-        p(&ranked_out),
-    ]));
-    let ranked: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&ranked_out).unwrap()).unwrap();
+    // G-HOP Tab. 3's rows, ranked within each object: by max depth (lower is better),
+    // `heuristic`'s two grasps per object give one best and one worst each, whose mean
+    // depth is that of the objects' shallower and deeper grasp. `ghop`'s one grasp per
+    // object ranks nothing, by its score or any column.
+    let ranked_json = |key: &str| -> serde_json::Value {
+        let out = dir.path().join(format!("ranked-{key}.json"));
+        ok(&graspbench(&[
+            "report",
+            p(&strict),
+            "--rank-by",
+            key,
+            "--format",
+            "json",
+            "--out",
+            p(&out),
+        ]));
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap()
+    };
+    let ranked = ranked_json("max_depth_cm");
     let mut rows = csv::Reader::from_path(strict.join("grasps.csv")).unwrap();
     let h = rows.headers().unwrap().clone();
     let col = |n: &str| h.iter().position(|c| c == n).unwrap();
-    let (mc, sc, dc) = (col("method"), col("score"), col("max_depth_cm"));
-    let mut ghop: Vec<(f64, f64)> = rows
-        .records()
-        .map(|r| r.unwrap())
-        .filter(|r| &r[mc] == "ghop")
-        .map(|r| (r[sc].parse().unwrap(), r[dc].parse().unwrap()))
+    let (mc, oc, dc) = (col("method"), col("object"), col("max_depth_cm"));
+    let mut by_object: std::collections::BTreeMap<String, Vec<f64>> = Default::default();
+    for r in rows.records().map(|r| r.unwrap()) {
+        if &r[mc] == "heuristic" {
+            by_object
+                .entry(r[oc].to_string())
+                .or_default()
+                .push(r[dc].parse().unwrap());
+        }
+    }
+    assert!(by_object.values().all(|d| d.len() == 2), "{by_object:?}");
+    let mean = |pick: fn(f64, f64) -> f64| {
+        by_object.values().map(|d| pick(d[0], d[1])).sum::<f64>() / by_object.len() as f64
+    };
+    let table = &ranked["tables"][0];
+    let idx = table["columns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|c| c == "max_depth_cm")
+        .unwrap();
+    let methods: Vec<&str> = table["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["method"].as_str().unwrap())
         .collect();
-    ghop.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let text = ranked.to_string();
-    for (label, want) in [("best", ghop[0].1), ("worst", ghop[ghop.len() - 1].1)] {
-        let name = format!("ghop ({label} 10% by score)");
-        assert!(text.contains(&name), "{name} missing");
-        let row = ranked["tables"][0]["rows"]
+    for (label, want) in [("best", mean(f64::min)), ("worst", mean(f64::max))] {
+        let name = format!("heuristic ({label} 10% by max_depth_cm)");
+        let row = table["rows"]
             .as_array()
             .unwrap()
             .iter()
             .find(|r| r["method"] == name.as_str())
-            .unwrap();
-        assert_eq!(row["n"], 1, "{row}");
-        let idx = ranked["tables"][0]["columns"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .position(|c| c == "max_depth_cm")
-            .unwrap();
+            .unwrap_or_else(|| panic!("{name} missing from {methods:?}"));
+        assert_eq!(row["n"], by_object.len(), "{row}");
         let got = row["cells"][idx]["mean"].as_f64().unwrap();
         assert!((got - want).abs() < 1e-9, "{name}: {got} vs {want}");
     }
+    assert!(
+        !methods.iter().any(|m| m.starts_with("ghop (")),
+        "{methods:?}"
+    );
+    let by_score = ranked_json("score").to_string();
+    assert!(
+        !by_score.contains("by score)"),
+        "one grasp per object was ranked"
+    );
 }
 
 #[test]

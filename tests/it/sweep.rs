@@ -4,21 +4,12 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::time::SystemTime;
 
 use harness::ObjectSet;
 
-fn graspbench(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_graspbench"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use crate::common::{graspbench, stderr};
 
 /// The demo's records (built-in open hand on the built-in objects), 4 per object.
 fn demo_lines(dir: &Path) -> Vec<String> {
@@ -77,7 +68,8 @@ fn sweep(config: &Path, extra: &[&str]) -> Output {
     graspbench(&args)
 }
 
-/// Every file under a folder with its bytes and modification time.
+/// Every file under a folder with its bytes and modification time; lock files left
+/// out (each run that takes a lock writes its process id there).
 fn snapshot(dir: &Path) -> BTreeMap<PathBuf, (Vec<u8>, SystemTime)> {
     let mut out = BTreeMap::new();
     let mut stack = vec![dir.to_path_buf()];
@@ -87,6 +79,8 @@ fn snapshot(dir: &Path) -> BTreeMap<PathBuf, (Vec<u8>, SystemTime)> {
             let p = e.path();
             if e.file_type().unwrap().is_dir() {
                 stack.push(p);
+            } else if p.to_string_lossy().ends_with(".lock") {
+                continue;
             } else {
                 let bytes = std::fs::read(&p).unwrap();
                 let mtime = e.metadata().unwrap().modified().unwrap();

@@ -112,3 +112,23 @@ fn max_abs(t: &Tensor) -> f64 {
         .to_scalar::<f64>()
         .unwrap()
 }
+
+#[test]
+fn a_checkpoint_tensor_larger_than_its_storage_is_refused_before_reading() {
+    let dir = tempfile::tempdir().unwrap();
+    let ckpt = dir.path().join("last.ckpt");
+    // A 1e12-element shape over a storage of 4 floats.
+    write_ckpt(
+        &ckpt,
+        &[(
+            "ae.model.w".into(),
+            vec![1_000_000, 1_000_000],
+            vec![0.0; 4],
+        )],
+    );
+    let err = ghop::weights::read_ckpt(&ckpt).err().unwrap().to_string();
+    assert!(
+        err.contains("tensor `ae.model.w` of shape [1000000, 1000000] needs 4000000000000 bytes of storage `archive/data/0`, which has 16"),
+        "{err}"
+    );
+}

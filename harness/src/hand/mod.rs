@@ -5,8 +5,10 @@
 
 pub mod kinematics;
 pub mod mano;
+pub mod mano_mesh;
 pub mod open;
 pub mod poses;
+pub mod sanity;
 pub mod skinned;
 
 use std::collections::HashMap;
@@ -148,6 +150,15 @@ impl HandContext {
         if let Some(t) = self.templates.lock().expect("templates lock").get(&path) {
             return Ok(t.clone());
         }
+        if path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("obj"))
+        {
+            return Err(Error::file(
+                &path,
+                "hand.v_template is an OBJ file, whose reader renumbers the vertices (in the order the faces first use them), so they would not be in MANO's order: give the template as PLY, which keeps it",
+            ));
+        }
         let vertices = load_mesh(&path, 1.0)?.vertices;
         if vertices.len() != n {
             return Err(Error::file(
@@ -213,7 +224,9 @@ impl HandModel for MeshFileHand {
                 "hand mesh not found (hand.path is relative to the grasp file's folder)",
             ));
         }
-        Ok(HandMesh::from_mesh(load_mesh(&path, 1.0)?))
+        let mesh = load_mesh(&path, 1.0)?;
+        sanity::check_side(&mesh, Side::parse(spec.side.as_deref())?, &path)?;
+        Ok(HandMesh::from_mesh(mesh))
     }
 }
 

@@ -121,7 +121,7 @@ impl SkinnedHand {
             Some([x, y, z]) => [*x, *y, *z],
             Some(t) => {
                 return Err(Error::input(format!(
-                    "hand.transl has {} values, not 3",
+                    "hand.transl has {} values, not 3: give x, y, z in metres",
                     t.len()
                 )))
             }

@@ -3,29 +3,37 @@
 //! `np.load(..., allow_pickle=True)[key].item()`). `npyz` reads numeric arrays only;
 //! this reads each `.npy` member's header and gives numeric arrays, strings (`<U`, `|S`)
 //! and pickled object arrays (through [`crate::io::pickle`]) as [`PyValue`]s.
+//!
+//! Members are read within bounds ([`crate::io::zipped`]): each may inflate to at most
+//! [`MAX_MEMBER_BYTES`], and an array's shape is checked against its data before it
+//! sizes anything ([`pickle::MAX_ARRAY_ELEMENTS`]).
 
-use std::io::Read;
+use std::io::{Read, Seek};
 use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::io::pickle::{self, PyValue};
+use crate::io::zipped;
+
+/// The largest `.npy` member read (1 GiB and a header): the largest array
+/// [`pickle::MAX_ARRAY_ELEMENTS`] allows, as f8.
+pub const MAX_MEMBER_BYTES: u64 = pickle::MAX_ARRAY_ELEMENTS * 8 + (1 << 20);
 
 /// The members of the `.npz` at `path`, by name (without `.npy`), in archive order.
 pub fn read(path: &Path) -> Result<Vec<(String, PyValue)>> {
     let file =
         std::fs::File::open(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?;
-    let mut zip = zip::ZipArchive::new(file)
+    from_reader(path, file)
+}
+
+/// The members of the `.npz` in `input`; `path` names it in errors.
+pub fn from_reader(path: &Path, input: impl Read + Seek) -> Result<Vec<(String, PyValue)>> {
+    let mut zip = zip::ZipArchive::new(input)
         .map_err(|e| Error::file(path, format!("not a readable .npz (zip): {e}")))?;
     let mut out = Vec::with_capacity(zip.len());
     for i in 0..zip.len() {
-        let mut entry = zip
-            .by_index(i)
-            .map_err(|e| Error::file(path, format!("member {i}: {e}")))?;
-        let name = entry.name().trim_end_matches(".npy").to_string();
-        let mut bytes = Vec::with_capacity(entry.size() as usize);
-        entry
-            .read_to_end(&mut bytes)
-            .map_err(|e| Error::file(path, format!("member `{name}`: {e}")))?;
+        let (name, bytes) = zipped::read(path, &mut zip, i, MAX_MEMBER_BYTES)?;
+        let name = name.trim_end_matches(".npy").to_string();
         let value = npy(&bytes).map_err(|e| Error::file(path, format!("member `{name}`: {e}")))?;
         out.push((name, value));
     }
@@ -51,8 +59,8 @@ pub fn npy(bytes: &[u8]) -> std::result::Result<PyValue, String> {
         .ok_or("a .npy header without a `descr` string (structured dtypes are not read)")?;
     let fortran = field(header, "fortran_order").is_some_and(|f| f.starts_with("True"));
     let shape = shape(header)?;
-    let n = shape.iter().product::<u64>() as usize;
-    let (order, kind) = descr.split_at(descr.len().min(1));
+    let n = pickle::element_count(&shape)?;
+    let (order, kind) = descr.split_at(descr.chars().next().map_or(0, char::len_utf8));
     let big_endian = order == ">";
     let kind = if matches!(order, "<" | ">" | "|" | "=") {
         kind
@@ -76,11 +84,13 @@ fn strings(
     unit: usize,
     big_endian: bool,
 ) -> std::result::Result<PyValue, String> {
-    let width: usize = kind[1..]
-        .parse()
-        .map_err(|_| format!("an unreadable string dtype `{kind}`"))?;
-    let size = width * unit;
-    if data.len() < size * n.max(1) {
+    let size = kind[1..]
+        .parse::<usize>()
+        .ok()
+        .and_then(|width| width.checked_mul(unit))
+        .filter(|&size| size > 0)
+        .ok_or_else(|| format!("an unreadable string dtype `{kind}`"))?;
+    if data.len() / size < n.max(1) {
         return Err(format!(
             "{} bytes for {n} strings of dtype {kind}",
             data.len()

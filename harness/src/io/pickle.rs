@@ -20,6 +20,11 @@
 //! its state, and a value that could not be decoded (an array of an unsupported dtype)
 //! as [`PyValue::Invalid`] with why, so one bad entry does not hide the others: the
 //! caller decides which keys it needs.
+//!
+//! An array's shape is checked before anything is sized by it: it may hold at most
+//! [`MAX_ARRAY_ELEMENTS`] elements, and a numeric array's data must be exactly as long as
+//! its shape says, so a damaged shape costs no memory. What the opcodes build is
+//! bounded too, before it is built ([`crate::io::pickle_bounds`]).
 
 use std::path::Path;
 
@@ -27,6 +32,27 @@ use repugnant_pickle::ops::PickleOp;
 use repugnant_pickle::{SequenceType, Value};
 
 use crate::error::{Error, Result};
+use crate::io::pickle_bounds;
+
+/// The most elements an array may have (2^27, 1 GiB as f64): MANO's largest array
+/// has 0.1 million and a dataset's meta a few thousand.
+pub const MAX_ARRAY_ELEMENTS: u64 = 1 << 27;
+
+/// The number of elements of an array of `shape`, or why it is refused (over
+/// [`MAX_ARRAY_ELEMENTS`]).
+pub(crate) fn element_count(shape: &[u64]) -> std::result::Result<usize, String> {
+    shape
+        .iter()
+        .try_fold(1u64, |n, &d| n.checked_mul(d))
+        .filter(|&n| n <= MAX_ARRAY_ELEMENTS)
+        .map(|n| n as usize)
+        .ok_or_else(|| {
+            format!(
+                "an array of shape {shape:?}, more than the limit of {MAX_ARRAY_ELEMENTS} \
+                 elements: the file is damaged, or not one graspbench reads"
+            )
+        })
+}
 
 /// A Python value from a pickle.
 #[derive(Clone, Debug, PartialEq)]
@@ -193,10 +219,16 @@ pub fn parse(bytes: &[u8]) -> std::result::Result<PyValue, String> {
         .filter(|op| !matches!(op, PickleOp::FRAME(_)))
         .cloned()
         .collect();
-    let (values, _) =
-        repugnant_pickle::evaluate(&ops, true).map_err(|e| corrupt(&e.to_string()))?;
+    pickle_bounds::check_growth(&ops).map_err(|e| corrupt(&e))?;
+    let (values, memo) =
+        repugnant_pickle::evaluate(&ops, false).map_err(|e| corrupt(&e.to_string()))?;
     match values.as_slice() {
-        [top] => Ok(convert(top)),
+        [top] => {
+            let mut budget = pickle_bounds::MAX_PICKLE_VALUES;
+            let top =
+                pickle_bounds::resolve(top, &memo, 0, &mut budget).map_err(|e| corrupt(&e))?;
+            Ok(convert(&top))
+        }
         other => Err(corrupt(&format!(
             "it leaves {} values, not one, on the stack",
             other.len()
@@ -435,7 +467,7 @@ fn object_array(shape: &[u64], data: &Value) -> std::result::Result<PyValue, Str
     let mut items: Vec<PyValue> = items.iter().map(convert).collect();
     match (shape, items.len()) {
         ([], 1) => Ok(items.remove(0)),
-        _ if shape.iter().product::<u64>() as usize == items.len() => Ok(PyValue::List(items)),
+        _ if element_count(shape)? == items.len() => Ok(PyValue::List(items)),
         _ => Err(format!(
             "an object array of shape {shape:?} with {} elements",
             items.len()
@@ -484,7 +516,7 @@ pub(crate) fn numeric_array(
     fortran: bool,
     data: &[u8],
 ) -> std::result::Result<PyValue, String> {
-    let n = shape.iter().product::<u64>() as usize;
+    let n = element_count(&shape)?;
     let values = decode(data, descr, big_endian, n)?;
     let values = if fortran && shape.len() > 1 {
         to_c_order(&values, &shape)
@@ -602,6 +634,7 @@ fn csc(state: &PyValue) -> std::result::Result<PyValue, String> {
         .filter(|s| s.iter().all(|d| *d >= 0.0))
         .map(|[r, c]| [r as usize, c as usize])
         .ok_or("an unreadable sparse shape")?;
+    element_count(&[rows as u64, cols as u64])?;
     let part = |key: &str| match state.get(key) {
         Some(PyValue::Array(a)) => Ok(a.values.clone()),
         Some(PyValue::Invalid(why)) => Err(why.clone()),

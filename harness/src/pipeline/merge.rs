@@ -115,7 +115,10 @@ pub fn merge(shard_dirs: &[PathBuf], out_dir: &Path, allow_engine_mix: bool) -> 
         if let Some(other) = have[s.index as usize - 1].replace(dir) {
             return Err(Error::file(
                 dir,
-                format!("shard {s} again (also {})", other.display()),
+                format!(
+                    "shard {s} again (also {}): give each shard's folder once (were two runs given the same --shard?)",
+                    other.display()
+                ),
             ));
         }
     }

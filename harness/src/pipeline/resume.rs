@@ -96,25 +96,47 @@ pub(super) fn rewrite_csv(path: &Path, results: &[GraspResult]) -> Result<()> {
 }
 
 /// One pass over the grasp file: its SHA-256 (for the resume check) and its number of
-/// non-blank lines (for the progress bar).
+/// non-blank lines (for the progress bar), read in fixed blocks so that a line of any
+/// length costs no memory (the grasp reader refuses an overlong one by itself).
 pub(super) fn scan_grasp_file(path: &Path) -> Result<(String, usize)> {
     let f = File::open(path)
         .map_err(|e| Error::file(path, format!("cannot open the grasp file: {e}")))?;
-    let mut reader = BufReader::new(f);
-    let (mut h, mut n, mut line) = (Sha256::new(), 0, Vec::new());
+    let mut reader = BufReader::with_capacity(1 << 16, f);
+    let (mut h, mut n, mut blank) = (Sha256::new(), 0, true);
     loop {
-        line.clear();
-        if reader
-            .read_until(b'\n', &mut line)
-            .map_err(|e| Error::file(path, e))?
-            == 0
-        {
+        let block = reader.fill_buf().map_err(|e| Error::file(path, e))?;
+        if block.is_empty() {
             break;
         }
-        h.update(&line);
-        if !line.iter().all(u8::is_ascii_whitespace) {
-            n += 1;
+        h.update(block);
+        for &b in block {
+            if b == b'\n' {
+                n += !blank as usize;
+                blank = true;
+            } else if !b.is_ascii_whitespace() {
+                blank = false;
+            }
         }
+        let len = block.len();
+        reader.consume(len);
     }
-    Ok((hex(&h.finalize()), n))
+    Ok((hex(&h.finalize()), n + !blank as usize))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_scan_counts_non_blank_lines_and_hashes_every_byte() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("g.jsonl");
+        // Lines across the 64 KiB blocks, blank ones, and a last line with no newline.
+        let long = "x".repeat(100_000);
+        let text = format!("a\n \t\n\n{long}\n\r\n b");
+        std::fs::write(&path, &text).unwrap();
+        let (sha, n) = scan_grasp_file(&path).unwrap();
+        assert_eq!(n, 3);
+        assert_eq!(sha, crate::fsutil::sha256_hex(text.as_bytes()));
+    }
 }

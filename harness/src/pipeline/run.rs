@@ -32,10 +32,16 @@ pub fn run(
     run: &RunOptions,
     progress: &dyn Progress,
 ) -> Result<RunReport> {
+    let (grasps_sha256, total) = scan_grasp_file(grasps)?;
+    if total == 0 {
+        return Err(Error::file(
+            grasps,
+            "the grasp file has no records (it is empty or blank); give --grasps a graspbench.grasp/v1 JSON Lines file",
+        ));
+    }
     std::fs::create_dir_all(out_dir)
         .map_err(|e| Error::file(out_dir, format!("cannot create the output folder: {e}")))?;
     let _lock = crate::lock::lock_folder(out_dir)?;
-    let (grasps_sha256, total) = scan_grasp_file(grasps)?;
     let config = RunConfig {
         schema: "graspbench.run/v1".into(),
         version: crate::VERSION.into(),

@@ -269,6 +269,12 @@ fn a_subject_template_replaces_manos() {
         "{err}"
     );
     assert!(with("absent.ply").unwrap_err().contains("absent.ply"));
+    std::fs::write(dir.path().join("own.obj"), "v 0 0 0\n").unwrap();
+    let err = with("own.obj").unwrap_err();
+    assert!(
+        err.contains("own.obj") && err.contains("give the template as PLY"),
+        "{err}"
+    );
     for model in ["open", "mesh"] {
         let spec: HandSpec = serde_json::from_value(serde_json::json!({
             "model": model, "path": "own.ply", "v_template": "own.ply"}))

@@ -1,5 +1,10 @@
 //! Helpers the ghop integration tests share.
 
+/// The harness's MANO-structured random model, its `Rng` and its numpy-style `.npz` writer.
+#[path = "../../../../harness/tests/it/common/mano_fixture.rs"]
+#[allow(dead_code)]
+pub mod mano_fixture;
+
 /// The shipped prior on the CPU, loaded once for the whole test binary.
 pub fn prior() -> &'static ghop::prior::Prior {
     static P: std::sync::OnceLock<ghop::prior::Prior> = std::sync::OnceLock::new();
