@@ -71,8 +71,9 @@ fn bytes_under(dir: &Path) -> u64 {
 /// every time. A moment is a share of the uninterrupted run's output, drawn by seed
 /// from [0, 1): the kill comes as soon as that much is written under `compare` (at
 /// once for a share of 0), so that it lands in the middle of the work whatever the
-/// machine's load. Returns how many kills came before the run had finished.
-fn killed_and_rerun(name: &str, args: &[String], compare: &Path, reset: &dyn Fn()) -> u64 {
+/// machine's load. Unless the run is too short to hit (`merge`: milliseconds), at least
+/// half the kills must come before it has finished.
+fn killed_and_rerun(name: &str, args: &[String], compare: &Path, reset: &dyn Fn(), short: bool) {
     reset();
     run_ok(args);
     let want = snapshot(compare);
@@ -111,7 +112,10 @@ fn killed_and_rerun(name: &str, args: &[String], compare: &Path, reset: &dyn Fn(
         }
     }
     eprintln!("{name}: {interrupted} of {KILLS} kills came before the run's end");
-    interrupted
+    assert!(
+        short || interrupted >= KILLS / 2,
+        "only {interrupted} of {KILLS} kills interrupted {name}"
+    );
 }
 
 fn args(list: &[&str]) -> Vec<String> {
@@ -194,8 +198,7 @@ fn eval_killed_anywhere_resumes_to_the_same_bytes() {
     let grasps = long_grasp_file(dir.path(), 8);
     let out = dir.path().join("out");
     let a = eval_args(&grasps, &out);
-    let n = killed_and_rerun("eval", &a, &out, &reset(&out));
-    assert!(n >= KILLS / 2, "only {n} of {KILLS} kills interrupted eval");
+    killed_and_rerun("eval", &a, &out, &reset(&out), false);
 }
 
 #[test]
@@ -204,11 +207,7 @@ fn generate_killed_anywhere_resumes_to_the_same_bytes() {
     let out = dir.path().join("g");
     let file = out.join("random.jsonl");
     let a = generate_args(&file, 40, 3);
-    let n = killed_and_rerun("generate", &a, &out, &reset(&out));
-    assert!(
-        n >= KILLS / 2,
-        "only {n} of {KILLS} kills interrupted generate"
-    );
+    killed_and_rerun("generate", &a, &out, &reset(&out), false);
 }
 
 #[test]
@@ -241,11 +240,7 @@ no_sim = true
     .unwrap();
     let out = dir.path().join("results");
     let a = args(&["sweep", p(&config), "--threads", "1"]);
-    let n = killed_and_rerun("sweep", &a, &out, &reset(&out));
-    assert!(
-        n >= KILLS / 2,
-        "only {n} of {KILLS} kills interrupted sweep"
-    );
+    killed_and_rerun("sweep", &a, &out, &reset(&out), false);
 }
 
 #[test]
@@ -274,7 +269,7 @@ fn merge_killed_anywhere_reruns_to_the_same_bytes() {
     let out = dir.path().join("merged");
     let a = args(&["merge", p(&shards[0]), p(&shards[1]), "--out", p(&out)]);
     // A merge takes milliseconds: most kills land after it ended, which is checked too.
-    killed_and_rerun("merge", &a, &out, &reset(&out));
+    killed_and_rerun("merge", &a, &out, &reset(&out), true);
 }
 
 #[test]
