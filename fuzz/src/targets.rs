@@ -80,8 +80,15 @@ pub fn npy(data: &[u8]) {
     let _ = npz::npy(data);
 }
 
+/// Any `.npz`, and the same bytes as MANO's `.npz` conversion.
 pub fn npz(data: &[u8]) {
     let _ = npz::from_reader(Path::new("fuzz.npz"), Cursor::new(data));
+    as_file("npz", data, |p| {
+        drop(harness::hand::mano::read(
+            p,
+            harness::hand::mano::Side::Right,
+        ))
+    });
 }
 
 pub fn ckpt(data: &[u8]) {

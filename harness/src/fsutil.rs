@@ -26,14 +26,18 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         std::process::id(),
         COUNTER.fetch_add(1, Ordering::Relaxed)
     ));
-    if let Err(e) = std::fs::write(&tmp, bytes) {
+    let failed = |e: std::io::Error| {
         let _ = std::fs::remove_file(&tmp);
-        return Err(Error::file(&tmp, e));
-    }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        Error::file(path, e)
-    })
+        Error::file(
+            path,
+            format!(
+                "cannot write ({e}); the file is as it was: make its folder writable (or \
+                 free some space) and rerun the same command"
+            ),
+        )
+    };
+    std::fs::write(&tmp, bytes).map_err(failed)?;
+    std::fs::rename(&tmp, path).map_err(failed)
 }
 
 /// Removes what [`write_atomic`] left in `dir` when its process was killed between

@@ -3,10 +3,12 @@
 //! refused instead of interleaving their lines.
 //!
 //! The lock is the kernel's (`flock`), dropped when the process dies, SIGKILL
-//! included, so a killed run never leaves a stale lock behind. The file stays after
-//! the run (removing it would let a waiting process lock a file that no longer has
-//! a name, beside a new one); it holds the last holder's process id, command and start
-//! time, which the refusal quotes.
+//! included, so a killed run never leaves a stale lock behind. The file holds the
+//! holder's process id, command and start time, which the refusal quotes. A run that
+//! ends removes it while still holding the lock; a process that opened it just before
+//! may then lock a file that no longer has that name, so a new holder checks that the
+//! name still leads to the file it locked, and tries again if not. (A killed run's file
+//! stays, unlocked, and is taken over by the next run.)
 
 use std::fs::{File, OpenOptions, TryLockError};
 use std::io::{Read, Seek, Write};
@@ -21,7 +23,16 @@ pub const LOCK_FILE: &str = ".graspbench.lock";
 /// Held while a run writes its output; dropping it releases the lock.
 #[derive(Debug)]
 pub struct OutLock {
-    _file: File,
+    file: File,
+    path: std::path::PathBuf,
+}
+
+impl Drop for OutLock {
+    fn drop(&mut self) {
+        // Unlinked before the descriptor (and with it the lock) goes: see the module doc.
+        let _ = std::fs::remove_file(&self.path);
+        let _ = self.file.unlock();
+    }
 }
 
 /// Locks the results folder `dir` (which must exist) for this process, and removes the
@@ -53,13 +64,51 @@ pub fn lock_file(path: &Path) -> Result<OutLock> {
 }
 
 fn acquire(lock_path: &Path, output: &Path) -> Result<OutLock> {
+    // A finishing holder unlinks the file; a few tries always find the current one.
+    for _ in 0..100 {
+        let file = acquire_once(lock_path, output)?;
+        if same_file(&file, lock_path) {
+            return Ok(OutLock {
+                file,
+                path: lock_path.to_path_buf(),
+            });
+        }
+    }
+    Err(Error::file(
+        lock_path,
+        "the lock file keeps being replaced: another graspbench is starting and ending \
+         here; wait for it, or give this run another --out",
+    ))
+}
+
+/// Whether `path` names the file `file` has open (its device and inode).
+fn same_file(file: &File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (file.metadata(), std::fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+/// The lock file at `lock_path`, opened (or made) and locked, holding this process's
+/// description.
+fn acquire_once(lock_path: &Path, output: &Path) -> Result<File> {
     let mut file = OpenOptions::new()
         .read(true)
         .write(true)
         .create(true)
         .truncate(false)
         .open(lock_path)
-        .map_err(|e| Error::file(lock_path, format!("cannot open the lock file: {e}")))?;
+        .map_err(|e| {
+            Error::file(
+                lock_path,
+                format!(
+                    "cannot open the lock file ({e}): graspbench writes its output there, so \
+                     the folder must be writable; make it writable (or free some space) and \
+                     rerun, or give another --out"
+                ),
+            )
+        })?;
     match file.try_lock() {
         Ok(()) => {
             let holder = format!(
@@ -75,7 +124,7 @@ fn acquire(lock_path: &Path, output: &Path) -> Result<OutLock> {
                 .and_then(|_| file.rewind())
                 .and_then(|_| file.write_all(holder.as_bytes()))
                 .map_err(|e| Error::file(lock_path, format!("cannot write the lock file: {e}")))?;
-            Ok(OutLock { _file: file })
+            Ok(file)
         }
         Err(TryLockError::WouldBlock) => {
             let mut holder = String::new();
@@ -139,5 +188,24 @@ mod tests {
         assert!(dir.path().join(".grasps.jsonl.lock").exists());
         let err = lock_file(&out).unwrap_err().to_string();
         assert!(err.starts_with(&out.display().to_string()), "{err}");
+    }
+
+    #[test]
+    fn an_ended_run_removes_its_lock_file_and_a_killed_runs_is_taken_over() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(LOCK_FILE);
+        std::fs::write(&path, "pid 1 on elsewhere, a killed run\n").unwrap();
+        let held = lock_folder(dir.path()).unwrap();
+        assert!(std::fs::read_to_string(&path)
+            .unwrap()
+            .starts_with(&format!("pid {}", std::process::id())));
+        // A process that opened the file just before the holder ended ...
+        let early = File::open(&path).unwrap();
+        drop(held);
+        assert!(!path.exists());
+        // ... holds a file that no longer has the name the next holder's has.
+        let _next = lock_folder(dir.path()).unwrap();
+        assert!(!same_file(&early, &path));
+        assert!(same_file(&File::open(&path).unwrap(), &path));
     }
 }

@@ -190,9 +190,13 @@ pub fn squeeze_test(
     params: &SqueezeParams,
     directions: &[[f64; 3]],
 ) -> Result<SqueezeResult, SimError> {
-    params.validate()?;
-    check_directions(directions)?;
-    let start = body_pose(object, object_rotation, object_translation)?;
+    let start = squeeze_start(
+        object,
+        object_rotation,
+        object_translation,
+        params,
+        directions,
+    )?;
     let mut scene = Scene::new(hand, object, start, params);
     let local_com = scene.world.bodies[scene.object].local_center_of_mass();
     let ramp = params.steps(params.ramp_s).max(1);
@@ -251,8 +255,16 @@ pub fn squeeze_test(
     })
 }
 
-/// Every force direction must be a unit vector.
-pub(crate) fn check_directions(directions: &[[f64; 3]]) -> Result<(), SimError> {
+/// What both engines' squeeze tests check first: the parameters, the force directions
+/// (unit vectors) and the object's placement, as the object body's starting pose.
+pub(crate) fn squeeze_start(
+    object: &ObjectBody,
+    object_rotation: [[f64; 3]; 3],
+    object_translation: [f64; 3],
+    params: &SqueezeParams,
+    directions: &[[f64; 3]],
+) -> Result<Pose, SimError> {
+    params.validate()?;
     for d in directions {
         let n = d.iter().map(|c| c * c).sum::<f64>().sqrt();
         if !((n - 1.0).abs() < 1e-6) {
@@ -261,7 +273,7 @@ pub(crate) fn check_directions(directions: &[[f64; 3]]) -> Result<(), SimError> 
             )));
         }
     }
-    Ok(())
+    body_pose(object, object_rotation, object_translation)
 }
 
 /// A world with the hand and the object, and the handles the schedule drives.

@@ -375,28 +375,48 @@ fn no_torn_record(path: &Path) {
     }
 }
 
-#[test]
-fn a_failed_write_exits_with_a_message_and_leaves_no_torn_record() {
-    let dir = tempfile::tempdir().unwrap();
-    let grasps = long_grasp_file(dir.path(), 8);
-    let out = dir.path().join("out");
+/// `eval` exited 2 saying each of `says`, its results folder `out` unfinished (no
+/// summary) and with no torn record.
+fn stopped_unfinished(o: &std::process::Output, says: &[&str], out: &Path) {
+    let said = text(o);
+    assert_eq!(o.status.code(), Some(2), "{said}");
+    assert!(says.iter().all(|s| said.contains(s)), "{said}");
+    no_torn_record(&out.join("grasps.jsonl"));
+    assert!(!out.join("summary.json").exists());
+}
+
+/// An `eval` run in `dir` once and its folder removed: its arguments, its folder, the
+/// bytes it wrote, and the length of its results file.
+fn eval_once(dir: &Path) -> (Vec<String>, PathBuf, BTreeMap<PathBuf, Vec<u8>>, u64) {
+    let grasps = long_grasp_file(dir, 8);
+    let out = dir.join("out");
     let a = eval_args(&grasps, &out);
     run_ok(&a);
+    assert!(
+        !out.join(harness::lock::LOCK_FILE).exists(),
+        "a finished run leaves its lock file"
+    );
     let want = snapshot(&out);
     let full = want[Path::new("grasps.jsonl")].len() as u64;
     std::fs::remove_dir_all(&out).unwrap();
+    (a, out, want, full)
+}
+
+#[test]
+fn a_failed_write_exits_with_a_message_and_leaves_no_torn_record() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, out, want, full) = eval_once(dir.path());
 
     // The limit cuts the results file somewhere in its second half.
     let o = with_file_size_limit(full / 1024 * 2 / 3, &a);
-    let said = text(&o);
-    assert_eq!(o.status.code(), Some(2), "{said}");
-    assert!(
-        said.contains("grasps.jsonl: cannot write")
-            && said.contains("rerun the same command to resume"),
-        "{said}"
+    stopped_unfinished(
+        &o,
+        &[
+            "grasps.jsonl: cannot write",
+            "rerun the same command to resume",
+        ],
+        &out,
     );
-    no_torn_record(&out.join("grasps.jsonl"));
-    assert!(!out.join("summary.json").exists());
     run_ok(&a);
     assert!(
         snapshot(&out) == want,
@@ -418,5 +438,83 @@ fn a_failed_write_exits_with_a_message_and_leaves_no_torn_record() {
     assert!(
         std::fs::read(&file).unwrap() == want,
         "the rerun after a failed write differs"
+    );
+}
+
+/// Makes paths read-only while it lives: `chattr +i` (which binds root too, as the
+/// tests may run as root), or, where that is refused, `chmod a-w` (which binds anyone
+/// else). Undone on drop, so a failed assertion leaves a removable folder.
+struct ReadOnly(Vec<PathBuf>);
+
+impl ReadOnly {
+    fn new(paths: Vec<PathBuf>) -> ReadOnly {
+        let chattr = Command::new("chattr")
+            .arg("+i")
+            .args(&paths)
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        if !chattr {
+            let root = Command::new("id").arg("-u").output().unwrap().stdout == b"0\n";
+            assert!(!root, "cannot make a folder read-only here: chattr +i is refused and root writes through chmod");
+            for path in &paths {
+                let mut perm = std::fs::metadata(path).unwrap().permissions();
+                perm.set_readonly(true);
+                std::fs::set_permissions(path, perm).unwrap();
+            }
+        }
+        ReadOnly(paths)
+    }
+}
+
+impl Drop for ReadOnly {
+    fn drop(&mut self) {
+        let _ = Command::new("chattr").arg("-i").args(&self.0).status();
+        for path in &self.0 {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = if path.is_dir() { 0o755 } else { 0o644 };
+            let _ = std::fs::set_permissions(path, std::fs::Permissions::from_mode(mode));
+        }
+    }
+}
+
+/// A run stopped part-way (by a failed write, its lock file left as by a kill), then
+/// rerun into a folder made read-only: with its files writable (only new files fail:
+/// the summary's temporary), and with its files read-only too (the lock fails first). Each exits 2 naming the file and
+/// what to do, leaves no torn record, and once the folder is writable again a rerun
+/// ends with the uninterrupted bytes.
+#[test]
+fn a_read_only_folder_exits_with_a_message_and_a_rerun_completes() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, out, want, full) = eval_once(dir.path());
+    assert_eq!(
+        with_file_size_limit(full / 1024 / 2, &a).status.code(),
+        Some(2)
+    );
+    let part = snapshot(&out);
+    assert!(part[Path::new("grasps.jsonl")].len() as u64 > 0);
+
+    // As a killed run leaves it: the lock file, unlocked.
+    std::fs::write(out.join(harness::lock::LOCK_FILE), "").unwrap();
+    let files: Vec<PathBuf> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    for (paths, says) in [
+        (vec![out.clone()], "summary.json: cannot write"),
+        (
+            files.into_iter().chain([out.clone()]).collect(),
+            ".graspbench.lock: cannot open the lock file",
+        ),
+    ] {
+        let guard = ReadOnly::new(paths);
+        let o = graspbench(&a.iter().map(String::as_str).collect::<Vec<_>>());
+        drop(guard);
+        stopped_unfinished(&o, &[says, "writable", "rerun"], &out);
+    }
+    run_ok(&a);
+    assert!(
+        snapshot(&out) == want,
+        "the rerun after a read-only folder differs"
     );
 }

@@ -47,6 +47,7 @@ use std::sync::Arc;
 
 use harness::grasp::{GraspRecord, HandSpec, PoseSpec, RotationSpec, GRASP_SCHEMA};
 use harness::hand::skinned::SkinnedHand;
+use harness::io::pickle::PyValue;
 use harness::Pose;
 use harness::Side;
 use harness::{Error, Result};
@@ -297,16 +298,24 @@ impl Meta {
     }
 }
 
-/// An array of `pose.npz` as f64 (numpy's float32 or float64, C order), checked to have
-/// `shape` where it is `Some`.
+/// An array of `pose.npz` as f64 (numpy's float32 or float64), checked to have `shape`
+/// where it is `Some`; read within harness's `.npz` bounds.
 fn array(file: &Path, name: &str, shape: [Option<u64>; 3]) -> Res<(Vec<u64>, Vec<f64>)> {
-    let mut npz =
-        npyz::npz::NpzArchive::open(file).map_err(|e| format!("not a readable .npz: {e}"))?;
-    let arr = npz
-        .by_name(name)
-        .map_err(|e| format!("array `{name}`: {e}"))?;
-    let arr = arr.ok_or(format!("array `{name}` is missing"))?;
-    let got = arr.shape().to_vec();
+    let value = harness::io::npz::read_named(file, &[name])
+        .map_err(|e| e.to_string())?
+        .pop()
+        .ok_or(format!("array `{name}` is missing"))?
+        .1;
+    let PyValue::Array(arr) = value else {
+        return Err(format!(
+            "array `{name}` is {}, not a numeric array",
+            value.kind()
+        ));
+    };
+    if !matches!(arr.dtype.as_str(), "f4" | "f8") {
+        return Err(format!("array `{name}`: dtype {} is not f4/f8", arr.dtype));
+    }
+    let got = arr.shape;
     if got.len() != 3
         || shape
             .iter()
@@ -322,23 +331,10 @@ fn array(file: &Path, name: &str, shape: [Option<u64>; 3]) -> Res<(Vec<u64>, Vec
             want.join(", ")
         ));
     }
-    if arr.order() == npyz::Order::Fortran {
-        return Err(format!(
-            "array `{name}` is in Fortran order; save it C-ordered"
-        ));
-    }
-    let values: std::io::Result<Vec<f64>> = match arr.try_data::<f32>() {
-        Ok(r) => r.map(|x| x.map(f64::from)).collect(),
-        Err(f) => f
-            .try_data::<f64>()
-            .map_err(|f| std::io::Error::other(format!("dtype {} is not f4/f8", f.dtype().descr())))
-            .and_then(|r| r.collect()),
-    };
-    let values = values.map_err(|e| format!("array `{name}`: {e}"))?;
-    if values.iter().any(|x| !x.is_finite()) {
+    if arr.values.iter().any(|x| !x.is_finite()) {
         return Err(format!("array `{name}` has a NaN or infinite value"));
     }
-    Ok((got, values))
+    Ok((got, arr.values))
 }
 
 /// Appends one sequence's records; `Ok(Some(why))` counts the frames left out.

@@ -4,12 +4,7 @@
 //! axis-angle articulation values (PCA coefficients are not accepted, so
 //! `hands_components` is not read).
 
-use std::io::Read;
 use std::path::Path;
-
-use npyz::npz::NpzArchive;
-use npyz::{NpyFile, Order};
-
 use std::sync::Arc;
 
 use super::kinematics::{RestJoints, Rig, N_JOINTS, N_POSE, N_POSE_FEATURES};
@@ -167,15 +162,13 @@ pub fn read(path: &Path, side: Side) -> Result<SkinnedHand> {
         let mut arrays = pickle::read(path, &ARRAYS)?;
         return check(path, side, |name| Ok(arrays.remove(name)));
     }
-    let mut npz = NpzArchive::open(path)
-        .map_err(|e| Error::file(path, format!("not a readable .npz: {e}")))?;
-    check(path, side, |name| {
-        let file = npz
-            .by_name(name)
-            .map_err(|e| Error::file(path, format!("array `{name}`: {e}")))?;
-        file.map(|f| Array::read(f).map_err(|e| Error::file(path, format!("array `{name}`: {e}"))))
-            .transpose()
-    })
+    let mut arrays = std::collections::BTreeMap::new();
+    for (name, value) in crate::io::npz::read_named(path, &ARRAYS)? {
+        let a =
+            pickle::array(&value).map_err(|e| Error::file(path, format!("array `{name}` {e}")))?;
+        arrays.insert(name, a);
+    }
+    check(path, side, |name| Ok(arrays.remove(name)))
 }
 
 /// Builds the model from the arrays `source` gives by name, whichever file they came
@@ -378,38 +371,6 @@ const ARRAYS: [&str; 9] = [
 struct Array {
     shape: Vec<u64>,
     values: Vec<f64>,
-}
-
-impl Array {
-    fn read<R: Read>(file: NpyFile<R>) -> std::io::Result<Array> {
-        let shape = file.shape().to_vec();
-        let order = file.order();
-        let values = numeric(file)?;
-        let values = match order {
-            Order::C => values,
-            Order::Fortran => crate::io::pickle::to_c_order(&values, &shape),
-        };
-        Ok(Array { shape, values })
-    }
-}
-
-/// Reads any float or integer dtype as f64 (the conversions store f32 or f64 arrays
-/// and int32, int64 or uint32 indices).
-fn numeric<R: Read>(file: NpyFile<R>) -> std::io::Result<Vec<f64>> {
-    macro_rules! try_as {
-        ($file:expr, $($t:ty),*) => {{
-            let file = $file;
-            $(let file = match file.try_data::<$t>() {
-                Ok(r) => return r.map(|x| x.map(|x| x as f64)).collect(),
-                Err(f) => f,
-            };)*
-            Err(std::io::Error::new(
-                std::io::ErrorKind::InvalidData,
-                format!("dtype {} is not a number type", file.dtype().descr()),
-            ))
-        }};
-    }
-    try_as!(file, f64, f32, i64, i32, u32, u64, i16, u16, i8, u8)
 }
 
 /// Where `ctx` finds a side's model: the MANO folder, or why there is none.

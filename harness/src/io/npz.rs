@@ -40,6 +40,30 @@ pub fn from_reader(path: &Path, input: impl Read + Seek) -> Result<Vec<(String, 
     Ok(out)
 }
 
+/// The members of the `.npz` at `path` named in `names` (without `.npy`), in archive
+/// order, read within the same bounds as [`read`]; the others are neither inflated nor
+/// parsed, so a member this reader cannot decode only matters when it is asked for.
+pub fn read_named(path: &Path, names: &[&str]) -> Result<Vec<(String, PyValue)>> {
+    let file =
+        std::fs::File::open(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?;
+    let mut zip = zip::ZipArchive::new(file)
+        .map_err(|e| Error::file(path, format!("not a readable .npz (zip): {e}")))?;
+    let mut out = Vec::new();
+    for i in 0..zip.len() {
+        let wanted = zip
+            .by_index_raw(i)
+            .is_ok_and(|e| names.contains(&e.name().trim_end_matches(".npy")));
+        if !wanted {
+            continue;
+        }
+        let (name, bytes) = zipped::read(path, &mut zip, i, MAX_MEMBER_BYTES)?;
+        let name = name.trim_end_matches(".npy").to_string();
+        let value = npy(&bytes).map_err(|e| Error::file(path, format!("array `{name}`: {e}")))?;
+        out.push((name, value));
+    }
+    Ok(out)
+}
+
 /// One `.npy` file's value.
 pub fn npy(bytes: &[u8]) -> std::result::Result<PyValue, String> {
     let rest = bytes

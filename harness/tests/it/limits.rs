@@ -162,9 +162,19 @@ fn a_sparse_matrix_of_1e12_cells_is_refused_without_allocating() {
 /// A one-member zip: `data` stored or deflated, then its declared size (central
 /// directory and local header) overwritten with `declared`.
 fn zip_declaring(data: &[u8], method: zip::CompressionMethod, declared: u32) -> Vec<u8> {
+    zip_member_declaring("a.npy", data, method, declared)
+}
+
+/// [`zip_declaring`] with the member called `name`.
+fn zip_member_declaring(
+    name: &str,
+    data: &[u8],
+    method: zip::CompressionMethod,
+    declared: u32,
+) -> Vec<u8> {
     let mut z = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
     let opts = zip::write::FileOptions::default().compression_method(method);
-    z.start_file("a.npy", opts).unwrap();
+    z.start_file(name, opts).unwrap();
     z.write_all(data).unwrap();
     let mut bytes = z.finish().unwrap().into_inner();
     for (signature, at) in [(b"PK\x03\x04", 22), (b"PK\x01\x02", 24)] {
@@ -227,6 +237,49 @@ fn an_npz_member_inflating_past_its_declared_size_stops_there() {
     ));
     assert!(
         err.contains("member `a.npy` inflates to more bytes, not the 1000 it declares"),
+        "{err}"
+    );
+}
+
+/// The MANO `.npz` conversion goes through the same bounds: a member declaring 4 GiB
+/// from one byte, and an array header claiming 1e12 elements over 8 bytes of data.
+#[test]
+fn a_mano_npz_bomb_is_refused_without_allocating() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("MANO_RIGHT.npz");
+    let mano = |bytes: Vec<u8>| {
+        std::fs::write(&path, bytes).unwrap();
+        message(harness::hand::mano::read(
+            &path,
+            harness::hand::mano::Side::Right,
+        ))
+    };
+    let err = mano(zip_member_declaring(
+        "v_template.npy",
+        b"x",
+        zip::CompressionMethod::Stored,
+        0xffff_fff0,
+    ));
+    assert!(
+        err.contains("member `v_template.npy` declares 4294967280 bytes, more than its 1"),
+        "{err}"
+    );
+    let header = "{'descr': '<f8', 'fortran_order': False, 'shape': (1000000, 1000000), }";
+    let mut npy = b"\x93NUMPY\x01\x00".to_vec();
+    npy.extend((header.len() as u16).to_le_bytes());
+    npy.extend(header.as_bytes());
+    npy.extend([0; 8]);
+    let len = npy.len() as u32;
+    let err = mano(zip_member_declaring(
+        "v_template.npy",
+        &npy,
+        zip::CompressionMethod::Stored,
+        len,
+    ));
+    assert!(
+        err.contains(
+            "array `v_template`: an array of shape [1000000, 1000000], more than the limit"
+        ),
         "{err}"
     );
 }

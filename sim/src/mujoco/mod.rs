@@ -10,9 +10,9 @@ use std::sync::Once;
 use mujoco_rs::prelude::{MjData, MjModel};
 use rapier3d::math::{Pose, Rotation, Vector};
 
-use crate::drop_test::{body_pose, drop_start, motion, DropStart, Inertia};
+use crate::drop_test::{drop_start, motion, DropStart, Inertia};
 use crate::engine::Engine;
-use crate::squeeze::{bounding_radius, check_directions, flight_box, flown};
+use crate::squeeze::{bounding_radius, flight_box, flown, squeeze_start};
 use crate::{
     ArticulatedHand, DropParams, DropResult, HandSides, ObjectBody, SimError, SqueezeParams,
     SqueezeResult, StaticHand,
@@ -168,9 +168,13 @@ impl Engine for Mujoco {
         params: &SqueezeParams,
         directions: &[[f64; 3]],
     ) -> Result<SqueezeResult, SimError> {
-        params.validate()?;
-        check_directions(directions)?;
-        let start = body_pose(object, object_rotation, object_translation)?;
+        let start = squeeze_start(
+            object,
+            object_rotation,
+            object_translation,
+            params,
+            directions,
+        )?;
         let mut m = Mjcf::default();
         let props = object.mass_properties(&params.mass, Inertia::Hulls);
         m.object(start, &object.hull_points(), &props)?;

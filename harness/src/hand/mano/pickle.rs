@@ -37,7 +37,7 @@ pub(super) fn read(path: &Path, names: &[&str]) -> Result<BTreeMap<String, Array
 }
 
 /// A numpy array, a chumpy `Ch` or a scipy `csc_matrix` (made dense), as f64.
-fn array(v: &PyValue) -> std::result::Result<Array, String> {
+pub(super) fn array(v: &PyValue) -> std::result::Result<Array, String> {
     match v {
         PyValue::Array(a) => Ok(Array {
             shape: a.shape.clone(),
