@@ -26,16 +26,7 @@ fn write(dir: &Path, name: &str, lines: &[String]) -> PathBuf {
 /// result's (id, status), in input order.
 fn eval(dir: &Path, objects: &str, grasps: &Path) -> (Output, Vec<(String, String)>) {
     let out = dir.join("out");
-    let o = graspbench(&[
-        "eval",
-        "--objects",
-        objects,
-        "--grasps",
-        p(grasps),
-        "--out",
-        p(&out),
-        "--no-sim",
-    ]);
+    let o = graspbench(&eval_line(objects, grasps, &out, &["--no-sim"]));
     let results = std::fs::read_to_string(out.join("grasps.jsonl")).unwrap_or_default();
     let statuses = results
         .lines()
@@ -80,6 +71,26 @@ fn refused(args: &[&str], code: i32, says: &[&str]) {
     }
 }
 
+/// `eval --objects OBJECTS --grasps GRASPS --out OUT` and `extra`, as arguments.
+fn eval_line<'a>(
+    objects: &'a str,
+    grasps: &'a Path,
+    out: &'a Path,
+    extra: &[&'a str],
+) -> Vec<&'a str> {
+    let mut args = vec![
+        "eval",
+        "--objects",
+        objects,
+        "--grasps",
+        p(grasps),
+        "--out",
+        p(out),
+    ];
+    args.extend_from_slice(extra);
+    args
+}
+
 /// A manifest `objects.toml` in `dir` listing `(id, mesh file)` pairs.
 fn manifest(dir: &Path, objects: &[(&str, &str)]) -> String {
     let mut m = String::from("name = \"t\"\n");
@@ -95,18 +106,12 @@ fn manifest(dir: &Path, objects: &[(&str, &str)]) -> String {
 fn scored_run(dir: &Path, name: &str, protocol: &str, extra: &[&str]) -> PathBuf {
     let grasps = write(dir, "one.jsonl", &[good("ok")]);
     let out = dir.join(name);
-    let mut args = vec![
-        "eval",
-        "--objects",
+    let mut args = eval_line(
         "builtin:primitives",
-        "--grasps",
-        p(&grasps),
-        "--out",
-        p(&out),
-        "--no-sim",
-        "--protocol",
-        protocol,
-    ];
+        &grasps,
+        &out,
+        &["--no-sim", "--protocol", protocol],
+    );
     args.extend_from_slice(extra);
     let o = graspbench(&args);
     assert!(o.status.success(), "{}", text(&o));
@@ -134,18 +139,14 @@ fn sweep_config(dir: &Path, extra: &str, grasps: &str) -> PathBuf {
 fn eval_unknown_protocol() {
     let dir = tempfile::tempdir().unwrap();
     let grasps = write(dir.path(), "grasps.jsonl", &[good("ok")]);
+    let out = dir.path().join("out");
     refused(
-        &[
-            "eval",
-            "--objects",
+        &eval_line(
             "builtin:primitives",
-            "--grasps",
-            p(&grasps),
-            "--out",
-            p(&dir.path().join("out")),
-            "--protocol",
-            "nonsense",
-        ],
+            &grasps,
+            &out,
+            &["--protocol", "nonsense"],
+        ),
         2,
         &["unknown protocol `nonsense`; available: strict, grasptta"],
     );
@@ -155,18 +156,9 @@ fn eval_unknown_protocol() {
 fn eval_mixed_up_shard() {
     let dir = tempfile::tempdir().unwrap();
     let grasps = write(dir.path(), "grasps.jsonl", &[good("ok")]);
+    let out = dir.path().join("out");
     refused(
-        &[
-            "eval",
-            "--objects",
-            "builtin:primitives",
-            "--grasps",
-            p(&grasps),
-            "--out",
-            p(&dir.path().join("out")),
-            "--shard",
-            "3/2",
-        ],
+        &eval_line("builtin:primitives", &grasps, &out, &["--shard", "3/2"]),
         2,
         &["shard `3/2`: expected K/N with 1 <= K <= N"],
     );
@@ -176,16 +168,9 @@ fn eval_mixed_up_shard() {
 fn eval_unknown_builtin_object_set() {
     let dir = tempfile::tempdir().unwrap();
     let grasps = write(dir.path(), "grasps.jsonl", &[good("ok")]);
+    let out = dir.path().join("out");
     refused(
-        &[
-            "eval",
-            "--objects",
-            "builtin:nope",
-            "--grasps",
-            p(&grasps),
-            "--out",
-            p(&dir.path().join("out")),
-        ],
+        &eval_line("builtin:nope", &grasps, &out, &[]),
         2,
         &["unknown built-in object set `nope`", "`builtin:primitives`"],
     );
@@ -448,16 +433,9 @@ fn manifest_with_duplicate_ids() {
     write_obj(&cuboid([0.06, 0.05, 0.1]), &dir.path().join("box.obj")).unwrap();
     let objects = manifest(dir.path(), &[("t/box", "box.obj"), ("t/box", "box.obj")]);
     let grasps = write(dir.path(), "grasps.jsonl", &[good("ok")]);
+    let out = dir.path().join("out");
     refused(
-        &[
-            "eval",
-            "--objects",
-            &objects,
-            "--grasps",
-            p(&grasps),
-            "--out",
-            p(&dir.path().join("out")),
-        ],
+        &eval_line(&objects, &grasps, &out, &[]),
         2,
         &[
             "objects.toml: object id `t/box` is listed twice (objects 1 and 2)",
