@@ -80,6 +80,11 @@ struct TrainArgs {
     seed: u64,
     #[arg(long, default_value_t = 200)]
     save_every: usize,
+    /// Start from these weights instead of random ones (fine-tuning, or training the
+    /// shipped prior further): `shipped`, or a .safetensors with its .config.json; they
+    /// must be of --config's configuration. A run that resumes a checkpoint ignores it.
+    #[arg(long)]
+    init: Option<String>,
 }
 
 #[derive(Args)]
@@ -243,6 +248,16 @@ fn train(a: TrainArgs) -> Result<i32> {
     let mut prior = untrained(&cfg)?;
     // candle's CPU generator cannot be seeded: draw the initial weights from the run's seed.
     ghop::train::reseed_parameters(&prior.varmap, a.seed)?;
+    if let Some(init) = &a.init {
+        let (from_cfg, from) = if init == "shipped" {
+            let p = Prior::shipped(&Device::Cpu)?;
+            (p.cfg, p.varmap)
+        } else {
+            let (c, v, _, _) = ghop::weights::load(Path::new(init), &Device::Cpu)?;
+            (c, v)
+        };
+        ghop::weights::copy_into(&prior.varmap, &cfg, &from, &from_cfg, init)?;
+    }
     // Each distinct prompt embedded once, then one row per grid: [N, 1, D].
     let distinct: Vec<String> = set
         .prompts

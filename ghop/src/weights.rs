@@ -53,6 +53,30 @@ pub fn load(path: &Path, device: &Device) -> Result<(GhopConfig, VarMap, UNet3d,
     Ok((cfg, varmap, unet, vq))
 }
 
+/// Sets every parameter of `varmap` (built for `cfg`) to its namesake in `from` (built
+/// for `from_cfg`, named `what` in errors), so that training starts from trained
+/// weights (fine-tuning) instead of random ones. The configurations must be equal.
+pub fn copy_into(
+    varmap: &VarMap,
+    cfg: &GhopConfig,
+    from: &VarMap,
+    from_cfg: &GhopConfig,
+    what: &str,
+) -> Result<()> {
+    if cfg.to_json()? != from_cfg.to_json()? {
+        bail!("{what}: its configuration is not the one being trained (--config): start from weights of the same configuration");
+    }
+    let source = from.data().lock().expect("VarMap lock");
+    for (name, var) in varmap.data().lock().expect("VarMap lock").iter() {
+        let t = source
+            .get(name)
+            .with_context(|| format!("{what}: no parameter `{name}`"))?;
+        var.set(t.as_tensor())
+            .with_context(|| format!("{what}: parameter `{name}`"))?;
+    }
+    Ok(())
+}
+
 /// What [`load_ckpt`] read.
 #[derive(Debug, Default)]
 pub struct CkptReport {

@@ -340,3 +340,37 @@ fn text_drop_rate_and_timesteps() {
     assert!((mean - 499.0).abs() < 10.0, "t mean {mean}");
     assert_eq!(Draw::new(9, 8), Draw::new(9, 8));
 }
+
+/// `ghop train --init`: a freshly seeded small network takes the shipped prior's
+/// parameters, every one; weights of another configuration are refused.
+#[test]
+fn training_can_start_from_trained_weights() {
+    let shipped = crate::common::prior();
+    let cfg = GhopConfig::small();
+    let (varmap, _, _) = ghop::nn::build_on_varmap(&cfg, &Device::Cpu).unwrap();
+    ghop::train::reseed_parameters(&varmap, 7).unwrap();
+    let differ = |a: &VarMap| {
+        weights(a)
+            .into_iter()
+            .zip(weights(&shipped.varmap))
+            .filter(|(x, y)| x != y)
+            .count()
+    };
+    assert!(
+        differ(&varmap) > 0,
+        "a seeded network already equals the prior"
+    );
+    ghop::weights::copy_into(&varmap, &cfg, &shipped.varmap, &shipped.cfg, "shipped").unwrap();
+    assert_eq!(differ(&varmap), 0);
+    let (small, _) = build();
+    let err = ghop::weights::copy_into(
+        &small,
+        &tiny_cfg(),
+        &shipped.varmap,
+        &shipped.cfg,
+        "shipped",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("not the one being trained"), "{err}");
+}
