@@ -13,9 +13,10 @@ use repugnant_pickle::ops::PickleOp;
 use repugnant_pickle::value::fix_value;
 use repugnant_pickle::Value;
 
-/// The most values a pickle may hold once its references are resolved (2 million):
+/// The most values a pickle may hold once its references are resolved (262,144, about
+/// 60 MB as built; 2 million let a 2.8 KB fuzzed `.npy` take 480 MB):
 /// datasets' metas and MANO's file hold a few hundred (arrays count as one).
-pub const MAX_PICKLE_VALUES: usize = 2 << 20;
+pub const MAX_PICKLE_VALUES: usize = 1 << 18;
 
 /// The deepest nesting read (200): real pickles nest a dozen deep.
 pub const MAX_PICKLE_DEPTH: u32 = 200;
