@@ -6,7 +6,7 @@
 use std::time::Instant;
 
 use harness::articulation::{articulate, ArticulationParams};
-use harness::evaluate::{gap_to, EvalOptions};
+use harness::evaluate::{gap_to, near_to, EvalOptions};
 use harness::hand::{hand_model, HandContext};
 use harness::objects::ObjectSet;
 use harness::prepared::PreparedObject;
@@ -69,7 +69,20 @@ fn main() {
         for (name, params, art_params) in &variants {
             let t = Instant::now();
             let gap = |p: &[[f64; 3]], cap: f64| gap_to(&object, &pose, p, cap);
-            let art = articulate(&hand, &gap, art_params).unwrap();
+            let near = |p: [f64; 3], band: f64| near_to(&object, &pose, p, band);
+            let mut art_params = *art_params;
+            if let Some((factor, _)) = art_params.balanced_force {
+                // `bf` is a multiple of the object's weight at strict's 500 kg/m^3.
+                let weight = 500.0 * body.hull_volume() * 9.8;
+                // A negative `bf` is a fraction of the push that takes a joint to its cap.
+                let total = if factor < 0.0 {
+                    factor
+                } else {
+                    factor * weight
+                };
+                art_params.balanced_force = Some((total, params.joint_stiffness));
+            }
+            let art = articulate(&hand, &gap, &near, &art_params).unwrap();
 
             let built = sim::ArticulatedHand::new(&art.links).unwrap();
             let r = sim::squeeze_test(
@@ -116,8 +129,11 @@ fn main() {
                         .map(|d| d.rotation_rad.to_degrees())
                         .fold(0.0, f64::max);
                     let o = r.settle.final_offset.map(|c| (c * 1000.0).round() / 10.0);
+                    let balance = art
+                        .balance_residual
+                        .map_or(String::new(), |r| format!(" balance residual {r:.2}"));
                     println!(
-                        "{:26} {:10} opened {:?} settle {:4.1} cm {:?} {:4.0} deg  {held} {held2} max {max_t:.1} cm {max_r:.0} deg  {ms:.0} ms",
+                        "{:26} {:10} opened {:?} settle {:4.1} cm {:?} {:4.0} deg  {held} {held2} max {max_t:.1} cm {max_r:.0} deg  {ms:.0} ms{balance}",
                         rec.id,
                         name,
                         art.opened.map(|t| (t * 10.0).round() as u8),
@@ -154,6 +170,8 @@ fn variants() -> Vec<(String, sim::SqueezeParams, ArticulationParams)> {
                 "ts" => a.torque_scale = v,
                 "clear" => a.clearance_m = v,
                 "sq" => a.squeeze_fraction = v,
+                "bf" => a.balanced_force = Some((v, 0.0)),
+                "bmu" => a.balance_friction = v,
                 "hinge" => a.hinges = v > 0.0,
                 "ramp" => p.ramp_s = v,
                 "mu" => p.friction = v,

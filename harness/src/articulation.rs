@@ -36,6 +36,13 @@ pub struct ArticulationParams {
     /// Every finger's middle and end joints (the thumb's MCP and IP too) are hinges about
     /// flexion, as anatomy has them, instead of MANO's ball joints; the bases stay balls.
     pub hinges: bool,
+    /// When set, the squeeze is sized by force instead: the finger contacts press with
+    /// this total normal force (N), shared so that the pushes cancel on the object
+    /// ([`crate::grip::balanced_forces`]), each joint's target offset the torque that
+    /// takes over the position control's stiffness (the second field, N m/rad).
+    pub balanced_force: Option<(f64, f64)>,
+    /// The friction coefficient the balanced squeeze may use (0: normal pushes only).
+    pub balance_friction: f64,
 }
 
 impl ArticulationParams {
@@ -46,6 +53,8 @@ impl ArticulationParams {
             torque_scale: 1.0,
             squeeze_fraction: SQUEEZE_FRACTION,
             hinges: true,
+            balanced_force: None,
+            balance_friction: 0.0,
         }
     }
 }
@@ -56,6 +65,11 @@ pub const CLEARANCE_M: f64 = 0.01;
 /// the full squeeze (1) pushed every object out of the hand, 0.3 held 3 of 30
 /// (docs/protocols.md, The articulated hand).
 pub const SQUEEZE_FRACTION: f64 = 0.3;
+/// A hand vertex this close to the object (m) is in contact, for the balanced squeeze.
+pub const CONTACT_BAND_M: f64 = 0.005;
+/// The palm's contacts are at most this many of its vertices in contact (every k-th).
+const PALM_CONTACTS: usize = 16;
+
 /// A link has come as far as it can when within this of its gap at the flat pose (m).
 pub const GAP_TOLERANCE_M: f64 = 5e-4;
 /// The pregrasp opens a finger by this fraction of its flexion per step.
@@ -109,6 +123,9 @@ pub struct Articulation {
     pub opened: [f64; 5],
     /// Per joint (0, the palm: zeros), the grasp's flexion, spread and twist (rad).
     pub angles: [[f64; 3]; N_JOINTS],
+    /// With a balanced squeeze, the net wrench its pushes leave on the object, as a share
+    /// of their total ([`crate::grip::balanced_forces`]; `None` without contacts).
+    pub balance_residual: Option<f64>,
 }
 
 /// Builds the articulated hand of a posed parametric hand (`None` for a mesh hand).
@@ -117,6 +134,7 @@ pub struct Articulation {
 pub fn articulate(
     hand: &HandMesh,
     gap: &dyn Fn(&[Vec3], f64) -> f64,
+    near: &dyn Fn(Vec3, f64) -> Option<(f64, Vec3)>,
     params: &ArticulationParams,
 ) -> Option<Articulation> {
     let sk = hand.skeleton.as_deref()?;
@@ -178,6 +196,14 @@ pub fn articulate(
         *open = t;
     }
 
+    let (by_force, balance_residual) = match params.balanced_force {
+        Some((total, stiffness)) => {
+            let (q, residual) = force_squeeze(&members, &frames, near, total, stiffness, params);
+            (Some(q), residual)
+        }
+        None => (None, None),
+    };
+
     let mut clamped = Vec::new();
     let mut links = Vec::with_capacity(N_JOINTS);
     for j in 0..N_JOINTS {
@@ -204,14 +230,21 @@ pub fn articulate(
             }) {
                 clamped.push(LINK_NAMES[j].to_string());
             }
-            let squeeze = (params.squeeze_fraction * opened[finger] * f.angles[0])
-                .clamp(limits[0][0], limits[0][1]);
+            let squeeze = match &by_force {
+                Some(q) => std::array::from_fn(|k| q[j][k].clamp(limits[k][0], limits[k][1])),
+                None => [
+                    (params.squeeze_fraction * opened[finger] * f.angles[0])
+                        .clamp(limits[0][0], limits[0][1]),
+                    0.0,
+                    0.0,
+                ],
+            };
             let cap = torque * params.torque_scale;
             sim::JointSpec {
                 origin: f.origin,
                 axes: f.axes,
                 limits,
-                squeeze: [squeeze, 0.0, 0.0],
+                squeeze,
                 max_torque: [cap, cap * OFF_AXIS_TORQUE, cap * OFF_AXIS_TORQUE],
                 hinge: params.hinges && segment > 0,
             }
@@ -235,7 +268,106 @@ pub fn articulate(
         clamped,
         opened,
         angles,
+        balance_residual,
     })
+}
+
+/// Per joint, the target offsets (rad) whose stiffness torque presses the hand's
+/// contacts (vertices within [`CONTACT_BAND_M`]) with `total` N of balanced force
+/// (a negative `total`: that fraction of the push at which a joint reaches its cap),
+/// and the net wrench left ([`crate::grip::balanced_forces`]).
+fn force_squeeze(
+    members: &[Vec<Vec3>],
+    frames: &[Option<JointFrame>],
+    near: &dyn Fn(Vec3, f64) -> Option<(f64, Vec3)>,
+    total: f64,
+    stiffness: f64,
+    params: &ArticulationParams,
+) -> ([[f64; 3]; N_JOINTS], Option<f64>) {
+    let mut contacts = Vec::new();
+    for (link, points) in members.iter().enumerate() {
+        let touching: Vec<(Vec3, Vec3)> = points
+            .iter()
+            .filter_map(|&p| near(p, CONTACT_BAND_M).map(|(_, n)| (p, n)))
+            .collect();
+        if touching.is_empty() {
+            continue;
+        }
+        if link == 0 {
+            let every = touching.len().div_ceil(PALM_CONTACTS);
+            contacts.extend(touching.iter().step_by(every).map(|&(point, normal)| {
+                crate::grip::Contact {
+                    link,
+                    point,
+                    normal,
+                }
+            }));
+        } else {
+            let k = 1.0 / touching.len() as f64;
+            let point = touching.iter().fold([0.0; 3], |s, t| add(s, scale(t.0, k)));
+            let n = touching.iter().fold([0.0; 3], |s, t| add(s, t.1));
+            if norm(n) > 1e-9 {
+                contacts.push(crate::grip::Contact {
+                    link,
+                    point,
+                    normal: scale(n, 1.0 / norm(n)),
+                });
+            }
+        }
+    }
+    let mut out = [[0.0; 3]; N_JOINTS];
+    if !contacts.iter().any(|c| c.link > 0) {
+        return (out, None);
+    }
+    let k = 1.0 / contacts.len() as f64;
+    let centre = contacts
+        .iter()
+        .fold([0.0; 3], |s, c| add(s, scale(c.point, k)));
+    let (forces, residual) =
+        crate::grip::balanced_forces(&contacts, centre, 0.05, params.balance_friction);
+    // Per joint and axis, the torque of a unit total push.
+    let mut torque = [[0.0; 3]; N_JOINTS];
+    for (j, t) in torque.iter_mut().enumerate().skip(1) {
+        let f = frames[j].as_ref().expect("finger joints have frames");
+        let last = 3 * ((j - 1) / 3) + 3;
+        for (c, l) in contacts.iter().zip(&forces) {
+            if (j..=last).contains(&c.link) {
+                for (k, tk) in t.iter_mut().enumerate() {
+                    *tk += crate::grip::joint_torque(f.origin, f.axes[k], c.point, *l);
+                }
+            }
+        }
+    }
+    // A negative total asks for that fraction of the push at which the first joint
+    // reaches its torque cap.
+    let total = if total >= 0.0 {
+        total
+    } else {
+        let worst = (1..N_JOINTS)
+            .flat_map(|j| {
+                let segment = (j - 1) % 3;
+                let cap = if j > 12 {
+                    THUMB_TORQUE_NM[segment]
+                } else {
+                    FINGER_TORQUE_NM[segment]
+                } * params.torque_scale;
+                let axes = if params.hinges && segment > 0 { 1 } else { 3 };
+                (0..axes).map(move |k| {
+                    let c = if k == 0 { cap } else { cap * OFF_AXIS_TORQUE };
+                    torque[j][k].abs() / c
+                })
+            })
+            .fold(0.0, f64::max);
+        if worst > 0.0 {
+            -total / worst
+        } else {
+            0.0
+        }
+    };
+    for (q, t) in out.iter_mut().zip(&torque) {
+        *q = t.map(|x| x * total / stiffness);
+    }
+    (out, Some(residual))
 }
 
 /// The closed hand's faces whose three vertices are all the palm's, renumbered over
@@ -314,7 +446,13 @@ mod tests {
     fn the_fist_reads_back_as_its_flexion_degrees() {
         // `fist` turns each joint by FIST_DEGREES about its rest flexion axis only.
         let hand = posed(poses::fist(Side::Right).to_vec());
-        let art = articulate(&hand, &|_, cap| cap, &ArticulationParams::strict()).unwrap();
+        let art = articulate(
+            &hand,
+            &|_, cap| cap,
+            &|_, _| None,
+            &ArticulationParams::strict(),
+        )
+        .unwrap();
         for j in 1..N_JOINTS {
             let want = poses::FIST_DEGREES[(j - 1) / 3][(j - 1) % 3].to_radians();
             let a = art.angles[j];
@@ -336,7 +474,13 @@ mod tests {
     fn positive_flexion_curls_a_fingertip_toward_the_palm() {
         // The flat hand's palm faces its rest -y, turned by the global orientation.
         let hand = posed(vec![0.0; 45]);
-        let art = articulate(&hand, &|_, cap| cap, &ArticulationParams::strict()).unwrap();
+        let art = articulate(
+            &hand,
+            &|_, cap| cap,
+            &|_, _| None,
+            &ArticulationParams::strict(),
+        )
+        .unwrap();
         let r = Pose::rotation_from_axis_angle([0.3, -0.5, 1.0]);
         let palm_normal = [0, 1, 2].map(|a| -r[a][1]);
         for (finger, tip) in [(0, 1), (1, 2), (3, 3), (2, 4)] {
@@ -367,7 +511,7 @@ mod tests {
                 cap
             }
         };
-        let art = articulate(&hand, &gap, &ArticulationParams::strict()).unwrap();
+        let art = articulate(&hand, &gap, &|_, _| None, &ArticulationParams::strict()).unwrap();
         for (finger, t) in art.opened.iter().enumerate() {
             for k in 0..3 {
                 let j = 3 * finger + k + 1;

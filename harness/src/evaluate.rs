@@ -508,8 +508,9 @@ fn simulate(
                     gap_to(object, pose, points, cap)
                 }
             };
+            let near = |p: Vec3, band: f64| near_to(object, pose, p, band);
             let params = crate::articulation::ArticulationParams::strict();
-            match crate::articulation::articulate(hand, &gap, &params) {
+            match crate::articulation::articulate(hand, &gap, &near, &params) {
                 Some(art) => Ok(actuated(ev.options.engine, &body, pose, &art, max_depth_m)),
                 None => {
                     (ev.warn)(STATIC_STRICT_WARNING.into());
@@ -611,6 +612,13 @@ pub fn gap_to(object: &PreparedObject, pose: &Pose, points: &[Vec3], margin: f64
     } else {
         nearest
     }
+}
+
+/// A grasp-frame point's distance from the object and the object's outward normal
+/// (grasp frame) at its closest point, when within `band` (m).
+pub fn near_to(object: &PreparedObject, pose: &Pose, p: Vec3, band: f64) -> Option<(f64, Vec3)> {
+    let (d, n) = object.surface.normal_within(pose.apply_inverse(p), band)?;
+    Some((d, pose.rotate(n)))
 }
 
 /// `strict` with a parametric hand: the penetration gate, then the articulated hand's

@@ -13,6 +13,7 @@ pub mod fsutil;
 pub mod generate;
 pub mod geometry;
 pub mod grasp;
+pub mod grip;
 pub mod hand;
 pub mod io;
 pub mod lock;

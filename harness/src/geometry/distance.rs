@@ -38,6 +38,17 @@ impl SurfaceMesh {
             .map(|proj| (proj.point - q).length() as f64)
             .filter(|d| *d <= max)
     }
+
+    /// The distance to the closest surface point and the unit normal of its triangle (as
+    /// the faces wind: outward on a closed, outward mesh) when within `max` (m).
+    pub fn normal_within(&self, p: Vec3, max: f64) -> Option<(f64, Vec3)> {
+        let q = to_parry(p);
+        let (id, proj, _) = parry3d::shape::CompositeShapeRef(&self.tri)
+            .project_local_point_and_get_location(q, max as f32, false)?;
+        let d = (proj.point - q).length() as f64;
+        let n = self.tri.triangle(id).normal()?;
+        (d <= max).then(|| (d, [n.x, n.y, n.z].map(f64::from)))
+    }
 }
 
 pub(super) fn to_parry(v: Vec3) -> Vector {
