@@ -14,8 +14,10 @@
 //!    towards their limits ([`crate::hand_frame::MAX_FLEX_DEG`]) until a vertex of the moving part is
 //!    [`CONTACT_DEPTH`] in (steps then bisection on the angle), then joint k is kept.
 //! 4. **Choice**: steps 1-3 are done for [`CANDIDATES`] approaches; the one whose
-//!    contacts best surround the object ([`Planner::surround`]: over 14 directions, the
-//!    worst best push of a contact along it) is kept, ties to the lower objective.
+//!    contacts best oppose each other ([`Planner::imbalance`]: the least net wrench that
+//!    pushes along the contacts' normals can leave on the object) is kept, ties to the
+//!    lower objective. A hand whose fingers only curl toward the wrist cannot squeeze
+//!    without pushing the object away; one with a thumb or palm opposite can.
 //! 5. **Refinement**: [`REFINE_STEPS`] Adam steps on rotation, translation and the 15
 //!    flexion angles of G-HOP's refinement objective (cm^2): for each of the 6 contact
 //!    zones, the squared distance of its closest vertex when that is outside and within
@@ -50,27 +52,16 @@ pub const LR: [f64; 3] = [5e-4, 5e-3, 1e-2];
 pub const PENETRATION_WEIGHT: f64 = 1.0;
 /// Contact zones attract their closest vertex from at most this far (m).
 pub const ZONE_REACH: f64 = 0.05;
-/// Approaches tried per grasp; the best surrounding one is refined.
-pub const CANDIDATES: usize = 4;
-/// A vertex this close to the surface (m) is a contact for [`Planner::surround`].
-pub const SURROUND_CONTACT: f64 = 0.003;
-/// The directions [`Planner::surround`] checks: the 6 axes and 8 diagonals.
-pub const SURROUND_DIRECTIONS: [Vec3; 14] = [
-    [1.0, 0.0, 0.0],
-    [-1.0, 0.0, 0.0],
-    [0.0, 1.0, 0.0],
-    [0.0, -1.0, 0.0],
-    [0.0, 0.0, 1.0],
-    [0.0, 0.0, -1.0],
-    [1.0, 1.0, 1.0],
-    [1.0, 1.0, -1.0],
-    [1.0, -1.0, 1.0],
-    [1.0, -1.0, -1.0],
-    [-1.0, 1.0, 1.0],
-    [-1.0, 1.0, -1.0],
-    [-1.0, -1.0, 1.0],
-    [-1.0, -1.0, -1.0],
-];
+/// Approaches tried per grasp; the best opposed one is refined. On the HO3D objects'
+/// 80 grasps (`-n 8 --seed 0`), `strict` held 15 with 4 candidates chosen by how they
+/// surround the object, 26 with 12 chosen by opposition, 23 with 24 (docs/protocols.md).
+pub const CANDIDATES: usize = 12;
+/// A vertex this close to the surface (m) is a contact for [`Planner::imbalance`].
+pub const CONTACT_BAND: f64 = 0.003;
+/// [`Planner::imbalance`] balances at most this many contacts (every k-th vertex).
+const IMBALANCE_CONTACTS: usize = 48;
+/// The lever (m) at which [`Planner::imbalance`] weighs a torque as a force.
+const IMBALANCE_LEVER: f64 = 0.05;
 /// Vertices outside the zones are looked at only this close to the surface, or inside.
 const NEAR: f64 = 0.01;
 /// Sign-grid cells along the object's longest side.
@@ -82,8 +73,8 @@ pub struct Plan {
     pub config: HandConfig,
     pub approach_point: Vec3,
     pub approach_normal: Vec3,
-    /// [`Planner::surround`] of the chosen candidate before refinement.
-    pub surround: f64,
+    /// [`Planner::imbalance`] of the chosen candidate before refinement.
+    pub imbalance: f64,
     /// The objective after closing the fingers and after refinement (cm^2).
     pub objective_before: f64,
     pub objective_after: f64,
@@ -141,7 +132,7 @@ impl Planner {
     }
 
     /// The grasp of a seed: [`CANDIDATES`] approaches placed and closed, the one whose
-    /// contacts best surround the object ([`Planner::surround`]) refined.
+    /// contacts best oppose each other ([`Planner::imbalance`]) refined.
     pub fn plan(&self, hand: &HandFrame, seed: u64) -> Plan {
         let mut rng = SplitMix64::seeded(seed);
         let mut best: Option<(f64, f64, Vec3, Vec3, HandConfig)> = None;
@@ -150,7 +141,7 @@ impl Planner {
             let roll_dir = self.roll(&mut rng, normal);
             let mut config = self.place_palm(hand, point, normal, roll_dir);
             self.close_fingers(hand, &mut config);
-            let score = self.surround(hand, &config);
+            let score = -self.imbalance(hand, &config);
             let objective = self.objective(hand, &config).total();
             let better = best
                 .as_ref()
@@ -159,30 +150,31 @@ impl Planner {
                 best = Some((score, objective, point, normal, config));
             }
         }
-        let (surround, objective_before, point, normal, config) = best.expect("candidates");
+        let (score, objective_before, point, normal, config) = best.expect("candidates");
         let config = self.refine(hand, &config, REFINE_STEPS);
         let objective_after = self.objective(hand, &config).total();
         Plan {
             config,
             approach_point: point,
             approach_normal: normal,
-            surround,
+            imbalance: -score,
             objective_before,
             objective_after,
         }
     }
 
-    /// How well the contacts (vertices within [`SURROUND_CONTACT`] of the surface)
-    /// surround the object: over [`SURROUND_DIRECTIONS`], the smallest of the largest
-    /// component along the direction of a contact's push on the object (minus the
-    /// outward normal). Positive when the hand pushes the object from every side, so
-    /// that it holds against gravity along any axis; -1 without contacts.
-    pub fn surround(&self, hand: &HandFrame, cfg: &HandConfig) -> f64 {
+    /// How far the contacts (vertices within [`CONTACT_BAND`] of the surface) are from
+    /// opposing each other: the net force and torque (about their centroid, per
+    /// [`IMBALANCE_LEVER`]) that the best non-negative pushes along their inward normals,
+    /// summing to 1, leave on the object ([`harness::grip::balanced_forces`], no
+    /// friction). 0 when some pushes cancel exactly (a pinch, fingers against the palm),
+    /// near 1 when every contact pushes the same way; 1 without contacts.
+    pub fn imbalance(&self, hand: &HandFrame, cfg: &HandConfig) -> f64 {
         let posed = hand.posed(cfg);
-        let mut best = [-1.0f64; SURROUND_DIRECTIONS.len()];
+        let mut contacts = Vec::new();
         for i in 0..hand.hand.rig.v_template.len() {
             let v = hand.vertex(&posed, i);
-            let Some((sd, c)) = self.field.closest_within(v, SURROUND_CONTACT) else {
+            let Some((sd, c)) = self.field.closest_within(v, CONTACT_BAND) else {
                 continue;
             };
             let d = sd.abs();
@@ -190,13 +182,19 @@ impl Planner {
                 continue;
             }
             // The outward normal at c is (v - c)/d outside and (c - v)/d inside.
-            let push = scale(sub(c, v), sd.signum() / d);
-            for (b, dir) in best.iter_mut().zip(SURROUND_DIRECTIONS) {
-                let n = norm(dir);
-                *b = b.max(dot(push, dir) / n);
-            }
+            contacts.push(harness::grip::Contact {
+                link: 1,
+                point: v,
+                normal: scale(sub(v, c), sd.signum() / d),
+            });
         }
-        best.into_iter().fold(1.0, f64::min)
+        if contacts.is_empty() {
+            return 1.0;
+        }
+        let every = contacts.len().div_ceil(IMBALANCE_CONTACTS);
+        let contacts: Vec<_> = contacts.into_iter().step_by(every).collect();
+        let centre = mean(&contacts.iter().map(|c| c.point).collect::<Vec<_>>());
+        harness::grip::balanced_forces(&contacts, centre, IMBALANCE_LEVER, 0.0).1
     }
 
     /// A surface point and outward normal with a clear approach.
@@ -548,7 +546,7 @@ impl Prepared for Planner {
             serde_json::json!({
                 "approach_point": plan.approach_point,
                 "approach_normal": plan.approach_normal,
-                "surround": plan.surround,
+                "imbalance": plan.imbalance,
                 "objective_before": plan.objective_before,
                 "objective_after": plan.objective_after,
             }),

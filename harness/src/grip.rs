@@ -1,7 +1,9 @@
 //! A squeeze sized by force: the normal forces a grasp's contacts can press with so that
 //! they cancel on the object (no net force or torque), the fixed palm's share included.
 //! A squeeze that pushes harder with one finger than the others can balance moves the
-//! object before any load is applied; this chooses pushes that do not.
+//! object before any load is applied; this chooses pushes that do not. The planner
+//! (`baselines`' `heuristic`) chooses among its candidates by what these pushes leave
+//! unbalanced; `strict_probe` tries a squeeze sized by them.
 
 use crate::mesh::{add, cross, dot, norm, scale, sub, Vec3};
 

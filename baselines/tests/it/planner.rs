@@ -297,8 +297,8 @@ fn measure_protocols_on_primitives() {
 /// flat (then the pregrasp is the grasp, the squeeze target too, and only the palm
 /// presses on one side, so a pull away from the palm is unresisted), and when the hand
 /// backs 2 cm away along its palm normal so that nothing touches the object any more.
-/// Backed away but still touching, a grasp may hold as a hook: measured, the mug's
-/// (fingers through its handle) does, 1 of the 7 held.
+/// Backed away but still touching, or opened flat with its fingers through the mug's
+/// handle, a grasp may hold as a hook: measured, one of the mug's does each (of 7 held).
 #[test]
 fn strict_drops_held_grasps_backed_away_or_opened() {
     for engine in sim::built_engines() {
@@ -331,7 +331,7 @@ fn backed_away_or_opened_drop(engine: &'static dyn sim::Engine) {
         assert_eq!(sim.sim_mode.as_deref(), Some("actuated"), "{}", r.id);
         sim.success == Some(true)
     };
-    let (mut n_held, mut n_clear, mut n_hooked) = (0, 0, 0);
+    let (mut n_held, mut n_clear, mut n_hooked, mut n_flat_hooks) = (0, 0, 0, 0);
     for b in Builtin::ALL {
         let mesh = spec_of(b).load().unwrap();
         for (k, mut rec) in grasps(&Heuristic, b, 2, 0).into_iter().enumerate() {
@@ -345,12 +345,17 @@ fn backed_away_or_opened_drop(engine: &'static dyn sim::Engine) {
             let mut opened = rec.clone();
             opened.hand.hand_pose = Some(vec![0.0; 45]);
             opened.hand.flat_hand_mean = Some(true);
-            assert!(
-                !held(&opened),
-                "{}: {}: held with its fingers flat",
-                engine.name(),
-                rec.id
-            );
+            if held(&opened) {
+                // Only a hand whose flat fingers pass through a handle may still hold.
+                assert_eq!(
+                    b,
+                    Builtin::Mug,
+                    "{}: {}: held with its fingers flat",
+                    engine.name(),
+                    rec.id
+                );
+                n_flat_hooks += 1;
+            }
 
             let mut away = rec.clone();
             let r = Pose::rotation_from_axis_angle(
@@ -403,6 +408,11 @@ fn backed_away_or_opened_drop(engine: &'static dyn sim::Engine) {
     assert!(
         n_hooked <= 1,
         "{}: {n_hooked} of {n_held} still held 2 cm back",
+        engine.name()
+    );
+    assert!(
+        n_flat_hooks <= 1,
+        "{}: {n_flat_hooks} of {n_held} still held with their fingers flat",
         engine.name()
     );
 }

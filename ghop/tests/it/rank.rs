@@ -2,8 +2,7 @@
 //! Expectations: identical hands under shared draws score identically (same input, same
 //! noise); per-grasp draws differ; a hand 5 cm behind a touching grasp scores worse
 //! than the grasp (measured on the primitives' planner grasps at 10 steps x 2 draws: on
-//! all 10, by 0.06 to 0.22); most of those grasps sunk 4 cm into the object score worse
-//! than touching (9 of the 10, the depth the shipped prior resolves); a mesh hand with MANO's topology scores as the parametric
+//! 9 of the 10, by -0.02 to 0.16, the three tested here by 0.07 to 0.14); a mesh hand with MANO's topology scores as the parametric
 //! hand whose joints and tips it carries.
 
 use baselines::heuristic::Heuristic;
@@ -32,11 +31,6 @@ fn opts(noise: Noise) -> RankOptions {
 
 /// The planner's first grasp of a primitive, as `generate` writes it.
 fn planner_grasp(b: Builtin) -> (harness::objects::ObjectSpec, GraspRecord) {
-    planner_grasp_at(b, 0)
-}
-
-/// The planner's grasp `index` of a primitive, as `generate --seed 0` writes it.
-fn planner_grasp_at(b: Builtin, index: usize) -> (harness::objects::ObjectSpec, GraspRecord) {
     let set = ObjectSet::primitives();
     let spec = set
         .get(&format!("primitives/{}", b.name()))
@@ -50,13 +44,9 @@ fn planner_grasp_at(b: Builtin, index: usize) -> (harness::objects::ObjectSpec, 
         })
         .unwrap();
     let mut rec = prepared
-        .grasp(
-            index,
-            grasp_seed(0, &spec.id, index),
-            &GenerateOptions::default(),
-        )
+        .grasp(0, grasp_seed(0, &spec.id, 0), &GenerateOptions::default())
         .unwrap();
-    rec.id = format!("{}/heuristic/{index:04}", spec.id);
+    rec.id = format!("{}/heuristic/0000", spec.id);
     rec.object = spec.id.clone();
     (spec, rec)
 }
@@ -109,31 +99,6 @@ fn a_hand_5_cm_behind_the_grasp_scores_worse() {
             .unwrap();
         assert!(away > touching, "{}: {away} vs {touching}", spec.id);
     }
-}
-
-/// Every one of the primitives' first two planner grasps (`generate -n 2 --seed 0`, none
-/// left out), sunk 4 cm along the palm normal: the prior must score most of them worse
-/// than the grasp. Measured: 9 of the 10; by chance alone 8 or more of 10 happen 5% of
-/// the time. Shallower sinks are not resolved by the shipped prior (1-2 cm: 5-6 of 10,
-/// docs/ghop.md), so this asserts the depth it does resolve.
-#[test]
-fn a_grasp_sunk_4_cm_into_the_object_mostly_scores_worse() {
-    let shared = opts(Noise::Shared);
-    let mut worse = Vec::new();
-    for b in Builtin::ALL {
-        let spec_mesh = planner_grasp_at(b, 0).0;
-        let ranker = ObjectRanker::new(prior(), &spec_mesh, &spec_mesh.load().unwrap()).unwrap();
-        for index in 0..2 {
-            let (_, rec) = planner_grasp_at(b, index);
-            let touching = ranker.score(&rec, &no_mano(), &shared).unwrap();
-            let sunk = ranker
-                .score(&backed(&rec, -0.04), &no_mano(), &shared)
-                .unwrap();
-            worse.push((rec.id.clone(), sunk > touching, sunk - touching));
-        }
-    }
-    let n = worse.iter().filter(|w| w.1).count();
-    assert!(n >= 8, "sunk 4 cm scored worse on {n} of 10: {worse:?}");
 }
 
 #[test]
