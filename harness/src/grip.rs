@@ -167,10 +167,11 @@ fn solve_free(h: &[Vec<f64>], g: &[f64], free: &[bool]) -> Vec<f64> {
             .max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs()))
             .expect("a column");
         a.swap(c, p);
-        for r in c + 1..m {
-            let f = a[r][c] / a[c][c];
-            for k in c..=m {
-                a[r][k] -= f * a[c][k];
+        let pivot = a[c].clone();
+        for row in a.iter_mut().skip(c + 1) {
+            let f = row[c] / pivot[c];
+            for (x, p) in row[c..].iter_mut().zip(&pivot[c..]) {
+                *x -= f * p;
             }
         }
     }
