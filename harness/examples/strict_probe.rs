@@ -72,8 +72,12 @@ fn main() {
             let near = |p: [f64; 3], band: f64| near_to(&object, &pose, p, band);
             let mut art_params = *art_params;
             if let Some((factor, _)) = art_params.balanced_force {
-                // `bf` is a multiple of the object's weight at strict's 500 kg/m^3.
-                let weight = 500.0 * body.hull_volume() * 9.8;
+                // `bf` is a multiple of the object's weight under the squeeze's mass model.
+                let kg = match params.mass {
+                    sim::Mass::Density { kg_per_m3 } => kg_per_m3 * body.hull_volume(),
+                    sim::Mass::Fixed { kg } => kg,
+                };
+                let weight = kg * params.gravity;
                 // A negative `bf` is a fraction of the push that takes a joint to its cap.
                 let total = if factor < 0.0 {
                     factor

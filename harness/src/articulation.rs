@@ -22,6 +22,7 @@ use crate::hand::kinematics::N_JOINTS;
 use crate::hand::{poses, HandMesh, Skeleton};
 use crate::mat3::Mat3;
 use crate::mesh::{add, cross, dot, norm, scale, sub, Vec3};
+use crate::placement::mean;
 use crate::pose::Pose;
 
 /// What shapes the articulated hand beyond the hand model.
@@ -215,10 +216,10 @@ pub fn articulate(
         let joint = frames[j].as_ref().map(|f| {
             let finger = (j - 1) / 3;
             let segment = (j - 1) % 3;
-            let (range, torque) = if finger == 4 {
-                (THUMB_RANGE_DEG[segment], THUMB_TORQUE_NM[segment])
+            let range = if finger == 4 {
+                THUMB_RANGE_DEG[segment]
             } else {
-                (FINGER_RANGE_DEG[segment], FINGER_TORQUE_NM[segment])
+                FINGER_RANGE_DEG[segment]
             };
             let limits: [[f64; 2]; 3] = std::array::from_fn(|k| {
                 let [lo, hi] = range[k].map(f64::to_radians);
@@ -239,14 +240,13 @@ pub fn articulate(
                     0.0,
                 ],
             };
-            let cap = torque * params.torque_scale;
             sim::JointSpec {
                 origin: f.origin,
                 axes: f.axes,
                 limits,
                 squeeze,
-                max_torque: [cap, cap * OFF_AXIS_TORQUE, cap * OFF_AXIS_TORQUE],
-                hinge: params.hinges && segment > 0,
+                max_torque: max_torque(j, params),
+                hinge: is_hinge(j, params),
             }
         });
         links.push(sim::LinkSpec {
@@ -270,6 +270,23 @@ pub fn articulate(
         angles,
         balance_residual,
     })
+}
+
+/// Finger joint `j`'s torque caps (N m) about flexion, spread and twist.
+fn max_torque(j: usize, params: &ArticulationParams) -> [f64; 3] {
+    let segment = (j - 1) % 3;
+    let table = if (j - 1) / 3 == 4 {
+        THUMB_TORQUE_NM
+    } else {
+        FINGER_TORQUE_NM
+    };
+    let cap = table[segment] * params.torque_scale;
+    [cap, cap * OFF_AXIS_TORQUE, cap * OFF_AXIS_TORQUE]
+}
+
+/// Whether finger joint `j` turns about flexion only.
+fn is_hinge(j: usize, params: &ArticulationParams) -> bool {
+    params.hinges && (j - 1) % 3 > 0
 }
 
 /// Per joint, the target offsets (rad) whose stiffness torque presses the hand's
@@ -303,8 +320,7 @@ fn force_squeeze(
                 }
             }));
         } else {
-            let k = 1.0 / touching.len() as f64;
-            let point = touching.iter().fold([0.0; 3], |s, t| add(s, scale(t.0, k)));
+            let point = mean(&touching.iter().map(|t| t.0).collect::<Vec<_>>());
             let n = touching.iter().fold([0.0; 3], |s, t| add(s, t.1));
             if norm(n) > 1e-9 {
                 contacts.push(crate::grip::Contact {
@@ -319,10 +335,7 @@ fn force_squeeze(
     if !contacts.iter().any(|c| c.link > 0) {
         return (out, None);
     }
-    let k = 1.0 / contacts.len() as f64;
-    let centre = contacts
-        .iter()
-        .fold([0.0; 3], |s, c| add(s, scale(c.point, k)));
+    let centre = mean(&contacts.iter().map(|c| c.point).collect::<Vec<_>>());
     let (forces, residual) =
         crate::grip::balanced_forces(&contacts, centre, 0.05, params.balance_friction);
     // Per joint and axis, the torque of a unit total push.
@@ -345,17 +358,9 @@ fn force_squeeze(
     } else {
         let worst = (1..N_JOINTS)
             .flat_map(|j| {
-                let segment = (j - 1) % 3;
-                let cap = if j > 12 {
-                    THUMB_TORQUE_NM[segment]
-                } else {
-                    FINGER_TORQUE_NM[segment]
-                } * params.torque_scale;
-                let axes = if params.hinges && segment > 0 { 1 } else { 3 };
-                (0..axes).map(move |k| {
-                    let c = if k == 0 { cap } else { cap * OFF_AXIS_TORQUE };
-                    torque[j][k].abs() / c
-                })
+                let caps = max_torque(j, params);
+                let axes = if is_hinge(j, params) { 1 } else { 3 };
+                (0..axes).map(move |k| torque[j][k].abs() / caps[k])
             })
             .fold(0.0, f64::max);
         if worst > 0.0 {
@@ -442,17 +447,22 @@ mod tests {
         open::hand(Side::Right).build(&spec).unwrap()
     }
 
-    #[test]
-    fn the_fist_reads_back_as_its_flexion_degrees() {
-        // `fist` turns each joint by FIST_DEGREES about its rest flexion axis only.
-        let hand = posed(poses::fist(Side::Right).to_vec());
-        let art = articulate(
-            &hand,
+    /// `strict`'s articulation of a hand with no object near.
+    fn far_from_everything(hand: &HandMesh) -> Articulation {
+        articulate(
+            hand,
             &|_, cap| cap,
             &|_, _| None,
             &ArticulationParams::strict(),
         )
-        .unwrap();
+        .unwrap()
+    }
+
+    #[test]
+    fn the_fist_reads_back_as_its_flexion_degrees() {
+        // `fist` turns each joint by FIST_DEGREES about its rest flexion axis only.
+        let hand = posed(poses::fist(Side::Right).to_vec());
+        let art = far_from_everything(&hand);
         for j in 1..N_JOINTS {
             let want = poses::FIST_DEGREES[(j - 1) / 3][(j - 1) % 3].to_radians();
             let a = art.angles[j];
@@ -474,13 +484,7 @@ mod tests {
     fn positive_flexion_curls_a_fingertip_toward_the_palm() {
         // The flat hand's palm faces its rest -y, turned by the global orientation.
         let hand = posed(vec![0.0; 45]);
-        let art = articulate(
-            &hand,
-            &|_, cap| cap,
-            &|_, _| None,
-            &ArticulationParams::strict(),
-        )
-        .unwrap();
+        let art = far_from_everything(&hand);
         let r = Pose::rotation_from_axis_angle([0.3, -0.5, 1.0]);
         let palm_normal = [0, 1, 2].map(|a| -r[a][1]);
         for (finger, tip) in [(0, 1), (1, 2), (3, 3), (2, 4)] {
