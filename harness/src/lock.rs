@@ -127,8 +127,7 @@ fn acquire_once(lock_path: &Path, output: &Path) -> Result<File> {
             Ok(file)
         }
         Err(TryLockError::WouldBlock) => {
-            let mut holder = String::new();
-            let _ = file.read_to_string(&mut holder);
+            let holder = holder_description(&mut file);
             let holder = match holder.trim() {
                 "" => "one that has only just started".to_string(),
                 h => h.to_string(),
@@ -145,6 +144,22 @@ fn acquire_once(lock_path: &Path, output: &Path) -> Result<File> {
             format!("cannot lock ({e}); the folder's file system may not support locks: use a local --out folder"),
         )),
     }
+}
+
+/// What the holder wrote into its lock file. A holder writes it just after it locks,
+/// so a run refused in between waits up to a second for the line to be complete
+/// rather than name no one.
+fn holder_description(file: &mut File) -> String {
+    let mut holder = String::new();
+    for _ in 0..50 {
+        holder.clear();
+        let _ = file.rewind().and_then(|_| file.read_to_string(&mut holder));
+        if holder.ends_with('\n') {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    holder
 }
 
 /// The command that holds the lock, as typed (arguments joined by spaces).
@@ -178,6 +193,26 @@ mod tests {
         );
         drop(held);
         lock_folder(dir.path()).unwrap();
+    }
+
+    #[test]
+    fn a_run_refused_before_the_holder_wrote_its_line_waits_for_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let _held = lock_folder(dir.path()).unwrap();
+        let path = dir.path().join(LOCK_FILE);
+        // As just after the holder locked: the file is still empty ...
+        std::fs::write(&path, "").unwrap();
+        let late = {
+            let path = path.clone();
+            std::thread::spawn(move || {
+                std::thread::sleep(std::time::Duration::from_millis(200));
+                std::fs::write(&path, "pid 4242 on somewhere, `late`\n").unwrap();
+            })
+        };
+        // ... and the refusal names it once it is written.
+        let err = lock_folder(dir.path()).unwrap_err().to_string();
+        late.join().unwrap();
+        assert!(err.contains("(pid 4242 on somewhere"), "{err}");
     }
 
     #[test]
