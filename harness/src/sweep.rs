@@ -693,6 +693,10 @@ impl Sweep {
         let inputs = self.inputs(cell, run.shard)?;
         let hash = inputs.hash();
         let dir = self.config.cell_dir(out, cell, run.shard);
+        // The sweep holds `out` (or its shard): a temporary here is a killed run's, and
+        // one left by a kill while `cell.json` was first written would otherwise make
+        // the folder look like someone else's files.
+        crate::fsutil::remove_stale_temporaries(&dir, |_| true)?;
         let cell_file = dir.join(CELL_FILE);
         let stored: Option<CellRecord> = read_json(&cell_file);
         let same = stored.as_ref().is_some_and(|s| s.hash == hash);

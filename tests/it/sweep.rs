@@ -186,6 +186,36 @@ fn cells_run_once_and_rerun_only_when_their_inputs_change() {
 }
 
 #[test]
+fn a_cell_killed_while_its_record_was_first_written_is_scored_again() {
+    let (dir, config, _) = setup(r#""grasptta""#);
+    let out = dir.path().join("results");
+    let o = sweep(&config, &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let want = snapshot(&out);
+    // What a SIGKILL inside the first `cell.json` write leaves: the folder and the
+    // half-written temporary, nothing else.
+    let cell = out.join("a/primitives/grasptta/seed-0");
+    std::fs::remove_dir_all(&cell).unwrap();
+    std::fs::create_dir_all(&cell).unwrap();
+    std::fs::write(cell.join(".cell.json.4242.0.tmp"), "{\"schema\": ").unwrap();
+    let o = sweep(&config, &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("a/primitives/grasptta/seed-0: 4 grasps scored"),
+        "{}",
+        stderr(&o)
+    );
+    let got = snapshot(&out);
+    assert_eq!(
+        want.keys().collect::<Vec<_>>(),
+        got.keys().collect::<Vec<_>>()
+    );
+    for (p, (bytes, _)) in &want {
+        assert!(&got[p].0 == bytes, "{} differs", p.display());
+    }
+}
+
+#[test]
 fn bad_configs_name_the_file_line_and_key() {
     let (dir, config, _) = setup(r#""grasptta""#);
     let text = std::fs::read_to_string(&config).unwrap();
