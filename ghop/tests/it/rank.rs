@@ -2,8 +2,12 @@
 //! Expectations: identical hands under shared draws score identically (same input, same
 //! noise); per-grasp draws differ; a hand 5 cm behind a touching grasp scores worse
 //! than the grasp (measured on the primitives' planner grasps at 10 steps x 2 draws: on
-//! 9 of the 10, by -0.02 to 0.16, the three tested here by 0.07 to 0.14); a mesh hand with MANO's topology scores as the parametric
-//! hand whose joints and tips it carries.
+//! 9 of the 10, by -0.02 to 0.16, the three tested here by 0.07 to 0.14); a grasp sunk
+//! 6 cm into the object scores worse than it (on those 10 grasps, sunk 4 cm: 7 worse,
+//! the other 3 within 0.001; 5, 6 and 8 cm: all 10, every grasp's score rising with
+//! the depth; 6 cm by 0.01 to 0.23; the prior's 2.5 cm voxels do not resolve 1-2 cm); a
+//! mesh hand with MANO's topology scores as the parametric hand whose joints and tips
+//! it carries.
 
 use baselines::heuristic::Heuristic;
 use ghop::rank::{noise_seed, Noise, ObjectRanker, RankOptions};
@@ -98,6 +102,20 @@ fn a_hand_5_cm_behind_the_grasp_scores_worse() {
             .score(&backed(&rec, 0.05), &no_mano(), &shared)
             .unwrap();
         assert!(away > touching, "{}: {away} vs {touching}", spec.id);
+    }
+}
+
+#[test]
+fn a_grasp_sunk_6_cm_into_the_object_scores_worse_than_touching() {
+    let shared = opts(Noise::Shared);
+    for b in Builtin::ALL {
+        let (spec, rec) = planner_grasp(b);
+        let ranker = ObjectRanker::new(prior(), &spec, &spec.load().unwrap()).unwrap();
+        let touching = ranker.score(&rec, &no_mano(), &shared).unwrap();
+        let sunk = ranker
+            .score(&backed(&rec, -0.06), &no_mano(), &shared)
+            .unwrap();
+        assert!(sunk > touching, "{}: {sunk} vs {touching}", spec.id);
     }
 }
 
