@@ -73,11 +73,7 @@ fn main() {
             let mut art_params = *art_params;
             if let Some((factor, _)) = art_params.balanced_force {
                 // `bf` is a multiple of the object's weight under the squeeze's mass model.
-                let kg = match params.mass {
-                    sim::Mass::Density { kg_per_m3 } => kg_per_m3 * body.hull_volume(),
-                    sim::Mass::Fixed { kg } => kg,
-                };
-                let weight = kg * params.gravity;
+                let weight = body.mass_kg(&params.mass) * params.gravity;
                 // A negative `bf` is a fraction of the push that takes a joint to its cap.
                 let total = if factor < 0.0 {
                     factor

@@ -140,18 +140,27 @@ impl ObjectBody {
         })
     }
 
+    /// The mass (kg) a mass model gives this object: density times the mesh's own volume
+    /// when known, the hulls' otherwise.
+    pub fn mass_kg(&self, mass: &Mass) -> f64 {
+        match *mass {
+            Mass::Fixed { kg } => kg,
+            Mass::Density { kg_per_m3 } => {
+                kg_per_m3 * self.volume_hint.unwrap_or_else(|| self.hull_volume())
+            }
+        }
+    }
+
     /// Mass, centre of mass (body frame) and inertia for a mass model: [`Mass::Fixed`] puts
     /// the centre of mass at the vertex mean, as the legacy code does, with the hulls'
     /// inertia about that point; [`Mass::Density`] uses the hulls' own centroid.
     /// [`Inertia::BoundingBox`] replaces the inertia by that of the hulls' bounding box,
     /// about the centre of mass, as bullet's `btCompoundShape::calculateLocalInertia`.
     pub(crate) fn mass_properties(&self, mass: &Mass, inertia: Inertia) -> MassProperties {
-        let (mut props, kg) = match *mass {
-            Mass::Fixed { kg } => (self.at_vertex_mean, kg),
-            Mass::Density { kg_per_m3 } => (
-                self.at_centroid,
-                kg_per_m3 * self.volume_hint.unwrap_or_else(|| self.hull_volume()),
-            ),
+        let kg = self.mass_kg(mass);
+        let mut props = match *mass {
+            Mass::Fixed { .. } => self.at_vertex_mean,
+            Mass::Density { .. } => self.at_centroid,
         };
         props.set_mass(kg as f32, true);
         if inertia == Inertia::BoundingBox {

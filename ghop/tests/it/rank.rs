@@ -91,31 +91,23 @@ fn identical_hands_score_identically_under_shared_draws_only() {
     );
 }
 
+/// Each primitive's first planner grasp against itself sunk 6 cm, and the sphere's,
+/// box's and mug's against themselves backed 5 cm away: each moved hand scores worse.
+/// One ranker and one touching score per grasp serve both.
 #[test]
-fn a_hand_5_cm_behind_the_grasp_scores_worse() {
-    let shared = opts(Noise::Shared);
-    for b in [Builtin::Sphere, Builtin::Box, Builtin::Mug] {
-        let (spec, rec) = planner_grasp(b);
-        let ranker = ObjectRanker::new(prior(), &spec, &spec.load().unwrap()).unwrap();
-        let touching = ranker.score(&rec, &no_mano(), &shared).unwrap();
-        let away = ranker
-            .score(&backed(&rec, 0.05), &no_mano(), &shared)
-            .unwrap();
-        assert!(away > touching, "{}: {away} vs {touching}", spec.id);
-    }
-}
-
-#[test]
-fn a_grasp_sunk_6_cm_into_the_object_scores_worse_than_touching() {
+fn a_grasp_sunk_6_cm_or_backed_5_cm_scores_worse_than_touching() {
     let shared = opts(Noise::Shared);
     for b in Builtin::ALL {
         let (spec, rec) = planner_grasp(b);
         let ranker = ObjectRanker::new(prior(), &spec, &spec.load().unwrap()).unwrap();
-        let touching = ranker.score(&rec, &no_mano(), &shared).unwrap();
-        let sunk = ranker
-            .score(&backed(&rec, -0.06), &no_mano(), &shared)
-            .unwrap();
-        assert!(sunk > touching, "{}: {sunk} vs {touching}", spec.id);
+        let score = |r: &GraspRecord| ranker.score(r, &no_mano(), &shared).unwrap();
+        let touching = score(&rec);
+        let sunk = score(&backed(&rec, -0.06));
+        assert!(sunk > touching, "{} sunk: {sunk} vs {touching}", spec.id);
+        if matches!(b, Builtin::Sphere | Builtin::Box | Builtin::Mug) {
+            let away = score(&backed(&rec, 0.05));
+            assert!(away > touching, "{} away: {away} vs {touching}", spec.id);
+        }
     }
 }
 
