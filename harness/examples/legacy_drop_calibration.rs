@@ -9,6 +9,11 @@
 //! change buys. The object is decomposed as it lies in the grasp frame, as the legacy
 //! code runs pybullet's V-HACD on the posed vertices (graspbench's `eval` decomposes it
 //! once in its own frame; `scripts/calibration_compare.py` measures that).
+//!
+//! `CALIBRATION_ONLY=a,b` runs only the variants whose names contain `a` or `b`;
+//! `PYBULLET_HULLS=DIR` adds one that uses pybullet's own V-HACD hulls of each case, as
+//! `scripts/pybullet_hulls.py CASES.json DIR` writes them; `CALIBRATION_LIST=1` lists
+//! the cases each variant disagrees on.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -19,7 +24,8 @@ use sim::{DecompositionParams, DropParams, HandSides, HullSource, Inertia};
 
 struct Variant {
     name: &'static str,
-    decomposition: DecompositionParams,
+    /// `None`: pybullet's own V-HACD output, read from `$PYBULLET_HULLS`.
+    decomposition: Option<DecompositionParams>,
     params: DropParams,
 }
 
@@ -39,12 +45,14 @@ fn variants() -> Vec<Variant> {
         hulls: HullSource::Exact,
         ..DecompositionParams::default()
     };
-    // pybullet's `vhacd` as GraspTTA/ObMan's `run_simulation` calls it: resolution
-    // 1000, which V-HACD 2 turns into round(1000^(1/3)) = 10 voxels along the box's
-    // longest side; concavity 0.001, alpha 0.05, beta 0, down-sampling 4 / 4, hulls from
-    // the voxels' corners.
-    let voxel10 = DecompositionParams {
-        resolution: 10,
+    // pybullet's `vhacd` as GraspTTA/ObMan's `run_simulation` calls it: V-HACD 2 at
+    // concavity 0.001, alpha 0.05, beta 0, down-sampling 4 / 4, hulls from the surface
+    // voxels' corners. Its `resolution` 1000 does not apply: with pca = 0 the grid stays
+    // at V-HACD's 64 voxels along the longest side (bullet3 Extras/VHACD, vhacdVHACD.h:
+    // `m_dim = 64`, and `AlignMesh` returns before the line that would set it from the
+    // resolution).
+    let voxel64 = DecompositionParams {
+        resolution: 64,
         concavity: 0.001,
         alpha: 0.05,
         beta: 0.0,
@@ -57,7 +65,7 @@ fn variants() -> Vec<Variant> {
     let mut push = |name: &'static str, d: &DecompositionParams, p: &DropParams| {
         v.push(Variant {
             name,
-            decomposition: d.clone(),
+            decomposition: Some(d.clone()),
             params: p.clone(),
         })
     };
@@ -67,8 +75,8 @@ fn variants() -> Vec<Variant> {
         &before,
     );
     push(
-        "voxel hulls at resolution 10 (V-HACD 2 at pybullet's 1000)",
-        &voxel10,
+        "voxel hulls at resolution 64 (V-HACD 2 as pybullet runs it)",
+        &voxel64,
         &before,
     );
     let two = DropParams {
@@ -137,7 +145,47 @@ fn variants() -> Vec<Variant> {
             ..erp.clone()
         },
     );
+    push(
+        "  (voxel hulls at resolution 64, as pybullet's V-HACD builds them)",
+        &voxel64,
+        &erp,
+    );
+    if std::env::var_os("PYBULLET_HULLS").is_some() {
+        v.push(Variant {
+            name: "pybullet's own V-HACD hulls (`scripts/pybullet_hulls.py`), the legacy drop",
+            decomposition: None,
+            params: erp.clone(),
+        });
+    }
     v
+}
+
+/// The hulls pybullet's `vhacd` made of a case's object, as `scripts/pybullet_hulls.py`
+/// writes them (`$PYBULLET_HULLS/<object file stem>.json`, in the case's frame).
+fn pybullet_hulls(object_file: &str) -> sim::Decomposition {
+    let dir = std::env::var("PYBULLET_HULLS").unwrap();
+    let stem = Path::new(object_file)
+        .file_stem()
+        .unwrap()
+        .to_str()
+        .unwrap();
+    let path = Path::new(&dir).join(format!("{stem}.json"));
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("{}: {e}; run scripts/pybullet_hulls.py", path.display()));
+    let r: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let hulls = r["hulls"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|h| {
+            h.as_array()
+                .unwrap()
+                .iter()
+                .map(|p| std::array::from_fn(|i| p[i].as_f64().unwrap() as f32))
+                .collect()
+        })
+        .collect();
+    sim::Decomposition { hulls }
 }
 
 fn main() {
@@ -166,7 +214,8 @@ fn main() {
         let path = |k: &str| base.join(c[k].as_str().unwrap());
         let hand = load_mesh(&path("hand_mesh"), 1.0).unwrap();
         let object = load_mesh(&path("object_mesh"), 1.0).unwrap();
-        loaded.push((id, pd, hand, object));
+        let object_file = c["object_mesh"].as_str().unwrap().to_string();
+        loaded.push((id, pd, hand, object, object_file));
     }
     let peer_held = loaded.iter().filter(|c| c.1 < 2.0).count();
     println!(
@@ -175,20 +224,31 @@ fn main() {
     );
     println!("| variant | agree | held | decompose ms/grasp | drop ms/grasp |");
     println!("|---|---:|---:|---:|---:|");
-    let variants = variants();
+    // `CALIBRATION_ONLY=a,b`: only the variants whose names contain one of these.
+    let only = std::env::var("CALIBRATION_ONLY").ok();
+    let variants: Vec<Variant> = variants()
+        .into_iter()
+        .filter(|v| {
+            only.as_deref()
+                .is_none_or(|o| o.split(',').any(|w| v.name.contains(w)))
+        })
+        .collect();
     // Variants share decompositions: each distinct one is computed once per case.
     let keys: Vec<String> = variants
         .iter()
         .map(|v| serde_json::to_string(&v.decomposition).unwrap())
         .collect();
     let mut stats = vec![(0usize, 0usize, 0.0f64, 0.0f64, Vec::<String>::new()); variants.len()];
-    for (id, pd, hand, object) in &loaded {
+    for (id, pd, hand, object, object_file) in &loaded {
         let mut decomps: HashMap<&str, (Result<sim::Decomposition, sim::SimError>, f64)> =
             HashMap::new();
         for (v, (key, st)) in variants.iter().zip(keys.iter().zip(stats.iter_mut())) {
             let (decomp, t_dec) = decomps.entry(key.as_str()).or_insert_with(|| {
                 let t0 = Instant::now();
-                let d = sim::decompose(&object.vertices, &object.faces, &v.decomposition);
+                let d = match &v.decomposition {
+                    Some(d) => sim::decompose(&object.vertices, &object.faces, d),
+                    None => Ok(pybullet_hulls(object_file)),
+                };
                 (d, t0.elapsed().as_secs_f64())
             });
             let t1 = Instant::now();

@@ -183,6 +183,7 @@ fn variants() -> Vec<(String, sim::SqueezeParams, ArticulationParams)> {
                 "rest" => p.rest_s = v,
                 "hz" => p.contact_hz = v,
                 "zeta" => p.contact_damping = v,
+                "rho" => p.mass = sim::Mass::Density { kg_per_m3: v },
                 _ => panic!("unknown {k}"),
             }
         }

@@ -92,8 +92,8 @@ impl DropParams {
     /// with the centre of mass at the vertex mean, friction 3 / 3, restitution 0 (hand) /
     /// 0.5 (object). Calibrated against pybullet on real meshes (docs/protocols.md, Drop
     /// tests): bullet's two-sided concave hand, its bounding-box inertia of a compound,
-    /// and its contact correction (ERP 0.2 at 240 Hz is a 19 Hz spring with damping
-    /// ratio 1, no slop to speak of).
+    /// and a contact spring of 19 Hz with damping ratio 1 (what ERP 0.2 at 240 Hz would
+    /// be; pybullet's multibody contacts use ERP 0.08, which agreed less often).
     pub fn legacy(gravity: [f64; 3]) -> Self {
         Self {
             dt: 1.0 / 240.0,
