@@ -1,7 +1,10 @@
 //! The demo's grasps: the built-in open hand placed against each object, so that
 //! `graspbench demo` needs no files and no MANO licence. The hand comes from -y, palm
 //! facing +y (the legacy test's gravity pulls the object away from the palm), its palm
-//! centre over the object's centre. Four kinds, each a method in the tables:
+//! centre over the object's centre, its fingers along -x: across the z axis along which
+//! the box, the can and the mug are longest, so that closing fingers wrap around them
+//! (with the fingers along z they ran along the can and held 1 wrap of 5 under
+//! `strict`, against 4). Four kinds, each a method in the tables:
 //! - `wrap`: the flat hand lowered until its palm is 1.5 mm in, then each finger closed
 //!   until it is 1.5 mm in (or fully closed);
 //! - `deep`: the same at 8 mm;
@@ -36,8 +39,13 @@ const KINDS: &[(&str, bool, f64)] = &[
 /// Full closure of a finger, degrees per joint (base to tip).
 const CLOSED_DEGREES: [f64; 3] = [75.0, 90.0, 60.0];
 
-/// Palm facing +y: a half turn about x.
-const GLOBAL_ORIENT: [f64; 3] = [std::f64::consts::PI, 0.0, 0.0];
+/// Palm facing +y, fingers along -x: a half turn about (1, 0, -1) / sqrt(2) (a half
+/// turn about x, then a quarter turn about y).
+const GLOBAL_ORIENT: [f64; 3] = [
+    std::f64::consts::PI * std::f64::consts::FRAC_1_SQRT_2,
+    0.0,
+    -std::f64::consts::PI * std::f64::consts::FRAC_1_SQRT_2,
+];
 
 /// Writes `dir/grasps.jsonl` (open-hand records) for every object of the set.
 pub fn write_demo_grasps(objects: &ObjectSet, dir: &Path) -> Result<PathBuf> {
