@@ -140,13 +140,15 @@ fn actuated_demo(
 
 #[test]
 fn the_articulated_hand_gates_deep_grasps_and_drops_hands_that_do_not_grip() {
-    // Pushed 12 mm further along the palm normal (+y), every grasp is deeper than the
-    // 1 cm gate; touching (a flat hand 1 mm short, which cannot squeeze) and missing
-    // (2 cm short) hands never hold.
+    // Pushed 16 mm further along the palm normal (+y), every wrap is more than 12 mm in
+    // (the box's 12.2 mm: its palm lies across the box's 6 cm top, whose sides are
+    // near, so a 12 mm push leaves it 8.2 mm in), deeper than the 1 cm gate; touching
+    // (a flat hand 1 mm short, which cannot squeeze) and missing (2 cm short) hands
+    // never hold.
     for engine in sim::built_engines() {
         for (method, f) in actuated_demo(engine, |r| {
             if r.method == "wrap" {
-                r.hand.transl.as_mut().unwrap()[1] += 0.012;
+                r.hand.transl.as_mut().unwrap()[1] += 0.016;
             }
         }) {
             let sim = f.sim.as_ref().unwrap();
@@ -154,7 +156,7 @@ fn the_articulated_hand_gates_deep_grasps_and_drops_hands_that_do_not_grip() {
             assert_eq!(sim.engine, engine.label());
             match method.as_str() {
                 "wrap" => {
-                    assert!(f.max_depth_cm > 1.0, "{f:?}");
+                    assert!(f.max_depth_cm > 1.2, "{f:?}");
                     assert_eq!(sim.success, Some(false));
                     assert!(sim.directions.is_empty());
                     assert!(
