@@ -29,7 +29,8 @@ struct Variant {
     params: DropParams,
 }
 
-fn variants() -> Vec<Variant> {
+/// `pybullet_hulls`: whether `$PYBULLET_HULLS` names pybullet's own hulls of the cases.
+fn variants(pybullet_hulls: bool) -> Vec<Variant> {
     let g = [0.0, 9.8, 0.0];
     // Before calibration: exact hulls at resolution 64, the hulls' inertia, outward hand
     // triangles, rapier's contact defaults.
@@ -150,7 +151,7 @@ fn variants() -> Vec<Variant> {
         &voxel64,
         &erp,
     );
-    if std::env::var_os("PYBULLET_HULLS").is_some() {
+    if pybullet_hulls {
         v.push(Variant {
             name: "pybullet's own V-HACD hulls (`scripts/pybullet_hulls.py`), the legacy drop",
             decomposition: None,
@@ -161,15 +162,10 @@ fn variants() -> Vec<Variant> {
 }
 
 /// The hulls pybullet's `vhacd` made of a case's object, as `scripts/pybullet_hulls.py`
-/// writes them (`$PYBULLET_HULLS/<object file stem>.json`, in the case's frame).
-fn pybullet_hulls(object_file: &str) -> sim::Decomposition {
-    let dir = std::env::var("PYBULLET_HULLS").unwrap();
-    let stem = Path::new(object_file)
-        .file_stem()
-        .unwrap()
-        .to_str()
-        .unwrap();
-    let path = Path::new(&dir).join(format!("{stem}.json"));
+/// writes them (`DIR/<object file stem>.json`, in the case's frame).
+fn pybullet_hulls(dir: &Path, object_file: &Path) -> sim::Decomposition {
+    let stem = object_file.file_stem().unwrap().to_str().unwrap();
+    let path = dir.join(format!("{stem}.json"));
     let text = std::fs::read_to_string(&path)
         .unwrap_or_else(|e| panic!("{}: {e}; run scripts/pybullet_hulls.py", path.display()));
     let r: serde_json::Value = serde_json::from_str(&text).unwrap();
@@ -214,8 +210,7 @@ fn main() {
         let path = |k: &str| base.join(c[k].as_str().unwrap());
         let hand = load_mesh(&path("hand_mesh"), 1.0).unwrap();
         let object = load_mesh(&path("object_mesh"), 1.0).unwrap();
-        let object_file = c["object_mesh"].as_str().unwrap().to_string();
-        loaded.push((id, pd, hand, object, object_file));
+        loaded.push((id, pd, hand, object, path("object_mesh")));
     }
     let peer_held = loaded.iter().filter(|c| c.1 < 2.0).count();
     println!(
@@ -226,7 +221,8 @@ fn main() {
     println!("|---|---:|---:|---:|---:|");
     // `CALIBRATION_ONLY=a,b`: only the variants whose names contain one of these.
     let only = std::env::var("CALIBRATION_ONLY").ok();
-    let variants: Vec<Variant> = variants()
+    let pybullet_dir = std::env::var_os("PYBULLET_HULLS").map(std::path::PathBuf::from);
+    let variants: Vec<Variant> = variants(pybullet_dir.is_some())
         .into_iter()
         .filter(|v| {
             only.as_deref()
@@ -247,7 +243,10 @@ fn main() {
                 let t0 = Instant::now();
                 let d = match &v.decomposition {
                     Some(d) => sim::decompose(&object.vertices, &object.faces, d),
-                    None => Ok(pybullet_hulls(object_file)),
+                    None => Ok(pybullet_hulls(
+                        pybullet_dir.as_deref().unwrap(),
+                        object_file,
+                    )),
                 };
                 (d, t0.elapsed().as_secs_f64())
             });
