@@ -514,7 +514,7 @@ fn simulate(
                 Some(art) => Ok(actuated(ev.options.engine, &body, pose, &art, max_depth_m)),
                 None => {
                     (ev.warn)(STATIC_STRICT_WARNING.into());
-                    Ok(static_strict(ev, &body, pose, hand))
+                    Ok(static_strict(ev, &body, pose, hand, max_depth_m))
                 }
             }
         }
@@ -650,14 +650,7 @@ fn actuated(
     };
     let params = sim::SqueezeParams::strict();
     if max_depth_m > STRICT_GATE_M {
-        notes.insert(
-            0,
-            format!(
-                "gated: max depth {:.2} cm exceeds {:.0} cm, not simulated, counted as dropped",
-                max_depth_m * 100.0,
-                STRICT_GATE_M * 100.0
-            ),
-        );
+        notes.insert(0, gate_note(max_depth_m));
         // Dropped as if nothing held it, so that a mean displacement does not reward
         // the penetration that the gate exists to punish.
         return outcome(false, Some(params.free_flight_m() * 100.0), vec![], notes);
@@ -702,15 +695,41 @@ fn actuated(
     }
 }
 
-/// `strict` with a mesh hand, which cannot squeeze: the static hand, the object dropped
-/// for 1 s in each of six directions.
+/// What `sim_status` says of a grasp that `strict`'s penetration gate stops.
+fn gate_note(max_depth_m: f64) -> String {
+    format!(
+        "gated: max depth {:.2} cm exceeds {:.0} cm, not simulated, counted as dropped",
+        max_depth_m * 100.0,
+        STRICT_GATE_M * 100.0
+    )
+}
+
+/// `strict` with a mesh hand, which cannot squeeze: the penetration gate (a static hand
+/// grips only by interpenetration, so without it depth would buy a pass), then the static
+/// hand, the object dropped for 1 s in each of six directions.
 fn static_strict(
     ev: &Evaluator,
     body: &sim::ObjectBody,
     pose: &Pose,
     hand: &HandMesh,
+    max_depth_m: f64,
 ) -> SimOutcome {
     let p = ev.protocol;
+    if max_depth_m > STRICT_GATE_M {
+        // Displaced as far as a free fall of the whole drop, as a grasp nothing holds.
+        let fall = sim::free_fall_m(&drop_params(p.sim, [0.0, 0.0, GRAVITY]));
+        return SimOutcome {
+            mode: mode_name(p.sim).into(),
+            engine: ev.options.engine.label(),
+            failed: false,
+            error: None,
+            displacement_cm: Some(fall * 100.0),
+            success: Some(false),
+            sim_mode: Some("static".into()),
+            sim_status: Some(gate_note(max_depth_m)),
+            directions: vec![],
+        };
+    }
     let hm = pick(hand, p.sim_hand);
     let sides = drop_params(p.sim, [0.0; 3]).hand_sides;
     let engine = ev.options.engine;

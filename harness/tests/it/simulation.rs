@@ -48,16 +48,22 @@ fn a_grasp_that_misses_falls_freely() {
 /// under the legacy drop; one slab alone does not. Over strict's full second the box
 /// slips (a static squeeze gives friction only through penetration recovery) but stays
 /// far from a free fall, which one slab alone gives in some direction.
-#[test]
-fn a_pinch_holds_and_one_finger_does_not() {
+/// Two 2 cm slabs (5 cm square, tessellated every 5 mm), one on either side of a
+/// 6 x 5 x 10 cm box, each `depth` (m) into it along x; the right one alone too.
+fn pinch(depth: f64) -> (Mesh, Mesh, Mesh) {
     let pad = |x: f64| translated(tessellated_box([0.02, 0.05, 0.05], 0.005), [x, 0.0, 0.0]);
-    let (left, right) = (pad(-0.03 - 0.01 + 0.0015), pad(0.03 + 0.01 - 0.0015));
+    let (left, right) = (pad(-0.03 - 0.01 + depth), pad(0.03 + 0.01 - depth));
     let mut both = left.clone();
     let base = both.vertices.len() as u32;
     both.vertices.extend(right.vertices.iter().copied());
     both.faces
         .extend(right.faces.iter().map(|f| f.map(|i| i + base)));
-    let object = cuboid([0.06, 0.05, 0.10]);
+    (cuboid([0.06, 0.05, 0.10]), both, right)
+}
+
+#[test]
+fn a_pinch_holds_and_one_finger_does_not() {
+    let (object, both, right) = pinch(0.0015);
     let held = score("grasptta", object.clone(), both.clone(), true);
     assert_eq!(
         held.sim.as_ref().unwrap().success,
@@ -80,6 +86,33 @@ fn a_pinch_holds_and_one_finger_does_not() {
         one.displacement_cm.unwrap() > 0.9 * free_fall_cm(240.0),
         "{:?}",
         one.sim
+    );
+}
+
+/// A mesh hand cannot squeeze, so `strict` drops the object on it held still, where only
+/// interpenetration grips: the pinch pushed 12 mm into the box (its slabs' centre vertex
+/// then lies 12 mm from the nearest face, the box's side) is gated as a parametric hand
+/// is, never simulated, and scored as dropped with the free fall of the whole drop.
+#[test]
+fn strict_gates_a_deep_mesh_hand_before_its_static_drop() {
+    let (object, both, _) = pinch(0.012);
+    let f = score("strict", object, both, true);
+    assert!((f.max_depth_cm - 1.2).abs() < 1e-6, "{f:?}");
+    let sim = f.sim.unwrap();
+    assert_eq!(sim.sim_mode.as_deref(), Some("static"));
+    assert_eq!(sim.success, Some(false));
+    assert!(sim.directions.is_empty(), "{sim:?}");
+    assert!(
+        sim.sim_status.as_deref().unwrap().starts_with("gated"),
+        "{sim:?}"
+    );
+    assert!((f.displacement_cm.unwrap() - free_fall_cm(240.0)).abs() < 1e-9);
+    // The same pinch 8 mm in is not gated: it runs the six drops.
+    let (object, both, _) = pinch(0.008);
+    let sim = score("strict", object, both, true).sim.unwrap();
+    assert_eq!(
+        (sim.sim_mode.as_deref(), sim.directions.len()),
+        (Some("static"), 6)
     );
 }
 
