@@ -38,13 +38,14 @@ pub fn report(results: &[Results]) -> Result<String> {
     for t in &tables {
         let sets: Vec<Results> = results
             .iter()
-            .filter(|r| r.protocol() == t.protocol)
+            .filter(|r| r.protocol() == t.protocol && r.protocol_version() == t.protocol_version)
             .cloned()
             .collect();
         let _ = writeln!(
             h,
-            "<h3>Protocol <code>{}</code></h3>\n<div class=\"plots\">",
-            esc(&t.protocol)
+            "<h3>Protocol <code>{}</code> version {}</h3>\n<div class=\"plots\">",
+            esc(&t.protocol),
+            t.protocol_version
         );
         for c in &t.columns {
             if ["max_depth_cm", "volume_cm3", "displacement_cm"].contains(&c.key) {

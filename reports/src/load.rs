@@ -24,6 +24,19 @@ impl Results {
             .and_then(|v| v.as_str())
             .unwrap_or("?")
     }
+
+    /// The protocol's version from the summary.
+    pub fn protocol_version(&self) -> u64 {
+        protocol_version(&self.summary.protocol)
+    }
+}
+
+/// A protocol definition's `version` (summaries written before versions existed are 1).
+pub fn protocol_version(definition: &serde_json::Value) -> u64 {
+    definition
+        .get("version")
+        .and_then(serde_json::Value::as_u64)
+        .unwrap_or(1)
 }
 
 /// Reads what a user names on the command line: a results folder (or its

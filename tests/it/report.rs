@@ -105,7 +105,8 @@ fn demo_results_in_every_format() {
     for protocol in ["strict", "grasptta"] {
         assert!(
             md.contains(&format!(
-                "Protocol `{protocol}` (graspbench {}, drop tests in rapier3d {})",
+                "Protocol `{protocol}` version {} (graspbench {}, drop tests in rapier3d {})",
+                harness::protocol::by_name(protocol).unwrap().version,
                 env!("CARGO_PKG_VERSION"),
                 sim::RAPIER_VERSION
             )),
@@ -134,6 +135,15 @@ fn demo_results_in_every_format() {
         assert!(tex.contains(needle), "{needle} missing:\n{tex}");
     }
     assert_eq!(tex.matches("\\begin{table}").count(), 2);
+    for protocol in ["strict", "grasptta"] {
+        let caption = format!(
+            "\\texttt{{{protocol}}} version {} (graspbench {}, drop tests in rapier3d {})",
+            harness::protocol::by_name(protocol).unwrap().version,
+            env!("CARGO_PKG_VERSION"),
+            sim::RAPIER_VERSION
+        );
+        assert!(tex.contains(&caption), "{caption} missing:\n{tex}");
+    }
 
     // JSON: the same cells as the summaries.
     let json: serde_json::Value = serde_json::from_str(&report("json")).unwrap();
@@ -499,6 +509,48 @@ fn results_of_an_older_protocol_version_are_refused() {
     as_unversioned(&s1);
     let o = graspbench(&["merge", p(&s1), p(&s2), "--out", p(&dir.path().join("m"))]);
     refused(&o, "merge");
+}
+
+/// `report` may show results of two versions of a protocol, never in one table: each
+/// version gets its own, its caption naming it (CSV: a `protocol_version` column).
+#[test]
+fn report_keeps_protocol_versions_in_separate_tables() {
+    let dir = tempfile::tempdir().unwrap();
+    let grasps =
+        harness::demo::write_demo_grasps(&harness::objects::ObjectSet::primitives(), dir.path())
+            .unwrap();
+    let (now, old) = (dir.path().join("now"), dir.path().join("old"));
+    ok(&eval_no_sim(&grasps, "grasptta", &now, &[]));
+    ok(&eval_no_sim(&grasps, "grasptta", &old, &[]));
+    as_unversioned(&old);
+    let version = harness::protocol::by_name("grasptta").unwrap().version;
+    assert!(version > 1, "an unversioned record reads as version 1");
+    let md = ok(&graspbench(&["report", p(&now), p(&old)]));
+    for v in [version, 1] {
+        let caption = format!("Protocol `grasptta` version {v} (graspbench");
+        assert_eq!(md.matches(&caption).count(), 1, "{caption}: {md}");
+    }
+    let csv = ok(&graspbench(&[
+        "report",
+        p(&now),
+        p(&old),
+        "--format",
+        "csv",
+    ]));
+    let mut r = csv::Reader::from_reader(csv.as_bytes());
+    let col = r
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|h| h == "protocol_version");
+    let versions: std::collections::BTreeSet<String> = r
+        .records()
+        .map(|x| x.unwrap()[col.expect("a protocol_version column")].to_string())
+        .collect();
+    assert_eq!(
+        versions,
+        ["1".to_string(), version.to_string()].into_iter().collect()
+    );
 }
 
 #[test]

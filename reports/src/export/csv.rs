@@ -16,9 +16,16 @@ impl Exporter for Csv {
             }
         }
         let mut w = csv::Writer::from_writer(Vec::new());
-        let mut header: Vec<String> = ["protocol", "object_set", "method", "n", "n_failed"]
-            .map(String::from)
-            .to_vec();
+        let mut header: Vec<String> = [
+            "protocol",
+            "protocol_version",
+            "object_set",
+            "method",
+            "n",
+            "n_failed",
+        ]
+        .map(String::from)
+        .to_vec();
         for k in &keys {
             for suffix in ["", "_std", "_ci95_lo", "_ci95_hi"] {
                 header.push(format!("{k}{suffix}"));
@@ -31,6 +38,7 @@ impl Exporter for Csv {
             for r in &t.rows {
                 let mut rec = vec![
                     t.protocol.clone(),
+                    t.protocol_version.to_string(),
                     r.object_set.clone(),
                     r.method.clone(),
                     r.n.to_string(),

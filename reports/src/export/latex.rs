@@ -15,9 +15,14 @@ impl Exporter for Latex {
             let lead = if sets { "ll" } else { "l" };
             out.push_str("\\begin{table}[t]\n\\centering\n");
             out.push_str(&format!(
-                "\\caption{{Protocol \\texttt{{{}}} (graspbench {}): mean over grasps; best per object set in bold; $\\downarrow$ lower is better, $\\uparrow$ higher is better.}}\n",
+                "\\caption{{Protocol \\texttt{{{}}} version {} (graspbench {}{}): mean over grasps; best per object set in bold; $\\downarrow$ lower is better, $\\uparrow$ higher is better.}}\n",
                 escape(&t.protocol),
-                escape(&t.versions.join(", "))
+                t.protocol_version,
+                escape(&t.versions.join(", ")),
+                t.engine
+                    .as_ref()
+                    .map(|e| format!(", drop tests in {}", escape(e)))
+                    .unwrap_or_default()
             ));
             out.push_str(&format!(
                 "\\label{{tab:graspbench-{}}}\n",

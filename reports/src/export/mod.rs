@@ -25,6 +25,9 @@ pub use self::markdown::Markdown;
 #[derive(Clone, Debug, Serialize)]
 pub struct Table {
     pub protocol: String,
+    /// The protocol's version: runs of different versions get different tables, so
+    /// numbers of two definitions never share one.
+    pub protocol_version: u64,
     /// The drop tests' engine and its version; `None` when the runs simulated nothing.
     /// Runs of different engines get different tables.
     pub engine: Option<String>,
@@ -67,8 +70,9 @@ impl Table {
             .map(|e| format!(", drop tests in {e}"))
             .unwrap_or_default();
         format!(
-            "Protocol `{}` (graspbench {}{engine}): mean over grasps{diversity}; n = grasps scored, failed = grasps that could not be.",
+            "Protocol `{}` version {} (graspbench {}{engine}): mean over grasps{diversity}; n = grasps scored, failed = grasps that could not be.",
             self.protocol,
+            self.protocol_version,
             self.versions.join(", ")
         )
     }
@@ -103,19 +107,20 @@ pub fn tables(runs: &[(&str, &RunSummary)]) -> Vec<Table> {
             .and_then(|v| v.as_str())
             .unwrap_or("?")
             .to_string();
+        let protocol_version = crate::load::protocol_version(&s.protocol);
         let engine = s
             .simulation
             .get("engine")
             .and_then(|v| v.as_str())
             .map(str::to_string);
-        let t = match out
-            .iter()
-            .position(|t| t.protocol == protocol && t.engine == engine)
-        {
+        let t = match out.iter().position(|t| {
+            t.protocol == protocol && t.protocol_version == protocol_version && t.engine == engine
+        }) {
             Some(i) => &mut out[i],
             None => {
                 out.push(Table {
                     protocol,
+                    protocol_version,
                     engine,
                     versions: vec![],
                     columns: vec![],

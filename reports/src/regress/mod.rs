@@ -43,7 +43,7 @@ use harness::summary::{BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED};
 use serde::Serialize;
 use verdict::{mean, values};
 
-use crate::load::Results;
+use crate::load::{protocol_version, Results};
 
 mod junit;
 mod markdown;
@@ -255,14 +255,6 @@ fn definition(r: &Results) -> serde_json::Value {
         o.remove("summary");
     }
     v
-}
-
-/// A definition's `version` (summaries written before versions existed are 1).
-fn protocol_version(definition: &serde_json::Value) -> u64 {
-    definition
-        .get("version")
-        .and_then(serde_json::Value::as_u64)
-        .unwrap_or(1)
 }
 
 /// The engine a run's drop tests used (`None`: no drop test ran).
