@@ -530,6 +530,17 @@ fn report_keeps_protocol_versions_in_separate_tables() {
         let caption = format!("Protocol `grasptta` version {v} (graspbench");
         assert_eq!(md.matches(&caption).count(), 1, "{caption}: {md}");
     }
+    // LaTeX: a label per table, so that a paper can cite both.
+    let tex = ok(&graspbench(&[
+        "report",
+        p(&now),
+        p(&old),
+        "--format",
+        "latex",
+    ]));
+    let labels: Vec<&str> = tex.lines().filter(|l| l.starts_with("\\label{")).collect();
+    assert_eq!(labels.len(), 2, "{tex}");
+    assert_ne!(labels[0], labels[1], "{tex}");
     let csv = ok(&graspbench(&[
         "report",
         p(&now),

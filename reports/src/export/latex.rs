@@ -24,9 +24,16 @@ impl Exporter for Latex {
                     .map(|e| format!(", drop tests in {}", escape(e)))
                     .unwrap_or_default()
             ));
+            // One label per table: a report may hold two versions or engines of a protocol.
+            let engine = t
+                .engine
+                .as_ref()
+                .map(|e| format!("-{}", label(e)))
+                .unwrap_or_default();
             out.push_str(&format!(
-                "\\label{{tab:graspbench-{}}}\n",
-                label(&t.protocol)
+                "\\label{{tab:graspbench-{}-v{}{engine}}}\n",
+                label(&t.protocol),
+                t.protocol_version
             ));
             out.push_str(&format!(
                 "\\begin{{tabular}}{{{lead}r{}}}\n\\toprule\n",
