@@ -29,6 +29,19 @@ impl Results {
     pub fn protocol_version(&self) -> u64 {
         protocol_version(&self.summary.protocol)
     }
+
+    /// `strict v3`: the protocol and its version, as plots name them.
+    pub fn protocol_label(&self) -> String {
+        format!("{} v{}", self.protocol(), self.protocol_version())
+    }
+
+    /// The engine (and its version) the run's drop tests used; `None` when none ran.
+    pub fn engine(&self) -> Option<&str> {
+        self.summary
+            .simulation
+            .get("engine")
+            .and_then(serde_json::Value::as_str)
+    }
 }
 
 /// A protocol definition's `version` (summaries written before versions existed are 1).

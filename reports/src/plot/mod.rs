@@ -104,12 +104,22 @@ fn palette(i: usize) -> RGBColor {
 }
 
 fn set_prefixes(sets: &[Results]) -> Vec<Option<String>> {
+    // A protocol by its name, or by name and version where two versions of it meet:
+    // their grasps are never pooled.
+    let versions_differ = sets.iter().any(|a| {
+        sets.iter()
+            .any(|b| a.protocol() == b.protocol() && a.protocol_version() != b.protocol_version())
+    });
     let keys: Vec<(String, String)> = sets
         .iter()
         .map(|s| {
             (
                 s.summary.inputs.object_set().to_string(),
-                s.protocol().to_string(),
+                if versions_differ {
+                    s.protocol_label()
+                } else {
+                    s.protocol().to_string()
+                },
             )
         })
         .collect();
@@ -127,19 +137,26 @@ fn set_prefixes(sets: &[Results]) -> Vec<Option<String>> {
         .collect()
 }
 
-/// `protocol strict · graspbench 0.1.0` (several protocols or versions are listed,
-/// sorted, comma-separated).
+/// `protocol strict v3 · rapier3d 0.36.1 · graspbench 0.1.0` (several protocols,
+/// engines or versions are listed, sorted, comma-separated; no engine when nothing was
+/// simulated).
 pub fn provenance(sets: &[Results]) -> String {
-    let protocols: std::collections::BTreeSet<&str> = sets.iter().map(|s| s.protocol()).collect();
-    let versions: std::collections::BTreeSet<&str> =
-        sets.iter().map(|s| s.summary.version.as_str()).collect();
+    use std::collections::BTreeSet;
+    let protocols: BTreeSet<String> = sets.iter().map(|s| s.protocol_label()).collect();
+    let engines: BTreeSet<&str> = sets.iter().filter_map(|s| s.engine()).collect();
+    let versions: BTreeSet<&str> = sets.iter().map(|s| s.summary.version.as_str()).collect();
     let plural = if protocols.len() > 1 {
         "protocols"
     } else {
         "protocol"
     };
+    let engines = if engines.is_empty() {
+        String::new()
+    } else {
+        format!(" · {}", engines.into_iter().collect::<Vec<_>>().join(", "))
+    };
     format!(
-        "{plural} {} · graspbench {}",
+        "{plural} {}{engines} · graspbench {}",
         protocols.into_iter().collect::<Vec<_>>().join(", "),
         versions.into_iter().collect::<Vec<_>>().join(", ")
     )

@@ -258,13 +258,6 @@ fn definition(r: &Results) -> serde_json::Value {
 }
 
 /// The engine a run's drop tests used (`None`: no drop test ran).
-fn engine(r: &Results) -> Option<&str> {
-    r.summary
-        .simulation
-        .get("engine")
-        .and_then(serde_json::Value::as_str)
-}
-
 fn check_protocols(
     baseline: &[Results],
     current: &[Results],
@@ -304,7 +297,7 @@ fn check_protocols(
         }
         for x in &b {
             for y in c.iter().filter(|y| y.protocol() == x.protocol()) {
-                if let (Some(ex), Some(ey)) = (engine(x), engine(y)) {
+                if let (Some(ex), Some(ey)) = (x.engine(), y.engine()) {
                     if ex != ey && !allow_engine_mix {
                         bail!(
                             "engine mismatch: `{}` was simulated with {ex} in baseline {} and with {ey} in current {}; a verdict should not hinge on a change of contact model: rescore with the same engine (eval --engine), or pass --allow-engine-mix",

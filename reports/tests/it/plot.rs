@@ -216,6 +216,30 @@ fn distribution_png_and_svg() {
     assert!(plot::distribution(&sets, "no_such", Format::Png).is_err());
 }
 
+/// Two versions of one protocol are never pooled into one box: each gets its own,
+/// named with its version, and the title lists both, with the engine.
+#[test]
+fn two_versions_of_a_protocol_are_plotted_apart() {
+    let t = tempfile::tempdir().unwrap();
+    let mut new = sample(&t.path().join("new"), "strict");
+    new.summary.protocol["version"] = json!(3);
+    new.summary.simulation = json!({"engine": "rapier3d 0.36.1"});
+    let old = sample(&t.path().join("old"), "strict");
+    let sets = [new, old];
+    let svg = plot::distribution(&sets, "max_depth_cm", Format::Svg).unwrap();
+    let svg = String::from_utf8(svg).unwrap();
+    for label in ["strict v3/alpha (n=10)", "strict v1/alpha (n=10)"] {
+        assert!(svg.contains(label), "{label} missing: {svg}");
+    }
+    assert!(
+        svg.contains("protocols strict v1, strict v3 · rapier3d 0.36.1 · graspbench 0.1.0"),
+        "{svg}"
+    );
+    // One version alone: no prefix, the methods pooled by name as before.
+    let one = plot::distribution(&sets[..1], "max_depth_cm", Format::Svg).unwrap();
+    assert!(String::from_utf8(one).unwrap().contains("alpha (n=10)"));
+}
+
 #[test]
 fn histogram_png_and_svg() {
     let t = tempfile::tempdir().unwrap();
@@ -232,7 +256,7 @@ fn histogram_png_and_svg() {
     );
     let svg = String::from_utf8(plot::displacement_histogram(&sets, Format::Svg).unwrap()).unwrap();
     assert_well_formed(&svg);
-    assert!(svg.contains("protocols grasptta, strict"));
+    assert!(svg.contains("protocols grasptta v1, strict v1"), "{svg}");
     assert!(svg.contains("strict/beta (n=4)"));
     assert!(svg.contains("displacement (cm)"));
 
