@@ -715,24 +715,25 @@ fn static_strict(
     max_depth_m: f64,
 ) -> SimOutcome {
     let p = ev.protocol;
+    let engine = ev.options.engine;
+    let outcome = |displacement_cm: f64, status: String, directions| SimOutcome {
+        mode: mode_name(p.sim).into(),
+        engine: engine.label(),
+        failed: false,
+        error: None,
+        displacement_cm: Some(displacement_cm),
+        success: Some(displacement_cm < STRICT_HOLD_CM),
+        sim_mode: Some("static".into()),
+        sim_status: Some(status),
+        directions,
+    };
     if max_depth_m > STRICT_GATE_M {
         // Displaced as far as a free fall of the whole drop, as a grasp nothing holds.
         let fall = sim::free_fall_m(&drop_params(p.sim, [0.0, 0.0, GRAVITY]));
-        return SimOutcome {
-            mode: mode_name(p.sim).into(),
-            engine: ev.options.engine.label(),
-            failed: false,
-            error: None,
-            displacement_cm: Some(fall * 100.0),
-            success: Some(false),
-            sim_mode: Some("static".into()),
-            sim_status: Some(gate_note(max_depth_m)),
-            directions: vec![],
-        };
+        return outcome(fall * 100.0, gate_note(max_depth_m), vec![]);
     }
     let hm = pick(hand, p.sim_hand);
     let sides = drop_params(p.sim, [0.0; 3]).hand_sides;
-    let engine = ev.options.engine;
     let fail = |e: String, dirs| SimOutcome {
         sim_mode: Some("static".into()),
         ..sim_failure(engine, p.sim, e, dirs)
@@ -750,17 +751,11 @@ fn static_strict(
         }
     }
     let worst = dirs.iter().map(|d| d.translation_cm).fold(0.0, f64::max);
-    SimOutcome {
-        mode: mode_name(p.sim).into(),
-        engine: engine.label(),
-        failed: false,
-        error: None,
-        displacement_cm: Some(worst),
-        success: Some(worst < STRICT_HOLD_CM),
-        sim_mode: Some("static".into()),
-        sim_status: Some("a mesh hand has no joints: the static drop".into()),
-        directions: dirs,
-    }
+    outcome(
+        worst,
+        "a mesh hand has no joints: the static drop".into(),
+        dirs,
+    )
 }
 
 fn mode_name(s: SimRule) -> &'static str {

@@ -13,6 +13,11 @@ fn ok(o: &Output) -> String {
 }
 
 /// `graspbench eval --no-sim` of `grasps` on the built-in primitives.
+/// The demo's grasps on the primitives, written to `dir/grasps.jsonl`.
+fn demo_grasps(dir: &Path) -> std::path::PathBuf {
+    harness::demo::write_demo_grasps(&harness::objects::ObjectSet::primitives(), dir).unwrap()
+}
+
 fn eval_no_sim(grasps: &Path, protocol: &str, out: &Path, extra: &[&str]) -> Output {
     let mut args = vec![
         "eval",
@@ -267,9 +272,7 @@ fn shards_merge_into_the_bytes_of_one_run() {
     let grasps = demo.join("grasps.jsonl");
     // The demo's grasps, plus a line that is not a grasp: it has a shard too.
     std::fs::create_dir_all(&demo).unwrap();
-    let records =
-        harness::demo::write_demo_grasps(&harness::objects::ObjectSet::primitives(), &demo)
-            .unwrap();
+    let records = demo_grasps(&demo);
     assert_eq!(records, grasps);
     let mut text = std::fs::read_to_string(&grasps).unwrap();
     text.push_str("{\"schema\": \"graspbench.grasp/v1\", truncated\n");
@@ -358,9 +361,7 @@ fn shards_merge_into_the_bytes_of_one_run() {
 fn regress_passes_identical_runs_and_fails_a_planted_regression() {
     let dir = tempfile::tempdir().unwrap();
     let demo = dir.path().join("demo");
-    let grasps =
-        harness::demo::write_demo_grasps(&harness::objects::ObjectSet::primitives(), &demo)
-            .unwrap();
+    let grasps = demo_grasps(&demo);
     // strict: its winding-number depths are the placement's (0.15 cm for every `wrap`),
     // so a planted 5 mm is far outside the interval.
     let base = dir.path().join("base");
@@ -477,9 +478,7 @@ fn as_unversioned(dir: &Path) {
 #[test]
 fn results_of_an_older_protocol_version_are_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let grasps =
-        harness::demo::write_demo_grasps(&harness::objects::ObjectSet::primitives(), dir.path())
-            .unwrap();
+    let grasps = demo_grasps(dir.path());
     let eval = |out: &Path, extra: &[&str]| eval_no_sim(&grasps, "grasptta", out, extra);
     let now = dir.path().join("now");
     ok(&eval(&now, &[]));
@@ -516,38 +515,33 @@ fn results_of_an_older_protocol_version_are_refused() {
 #[test]
 fn report_keeps_protocol_versions_in_separate_tables() {
     let dir = tempfile::tempdir().unwrap();
-    let grasps =
-        harness::demo::write_demo_grasps(&harness::objects::ObjectSet::primitives(), dir.path())
-            .unwrap();
+    let grasps = demo_grasps(dir.path());
     let (now, old) = (dir.path().join("now"), dir.path().join("old"));
     ok(&eval_no_sim(&grasps, "grasptta", &now, &[]));
     ok(&eval_no_sim(&grasps, "grasptta", &old, &[]));
     as_unversioned(&old);
     let version = harness::protocol::by_name("grasptta").unwrap().version;
     assert!(version > 1, "an unversioned record reads as version 1");
-    let md = ok(&graspbench(&["report", p(&now), p(&old)]));
+    let report = |format: &str| {
+        ok(&graspbench(&[
+            "report",
+            p(&now),
+            p(&old),
+            "--format",
+            format,
+        ]))
+    };
+    let md = report("md");
     for v in [version, 1] {
         let caption = format!("Protocol `grasptta` version {v} (graspbench");
         assert_eq!(md.matches(&caption).count(), 1, "{caption}: {md}");
     }
     // LaTeX: a label per table, so that a paper can cite both.
-    let tex = ok(&graspbench(&[
-        "report",
-        p(&now),
-        p(&old),
-        "--format",
-        "latex",
-    ]));
+    let tex = report("latex");
     let labels: Vec<&str> = tex.lines().filter(|l| l.starts_with("\\label{")).collect();
     assert_eq!(labels.len(), 2, "{tex}");
     assert_ne!(labels[0], labels[1], "{tex}");
-    let csv = ok(&graspbench(&[
-        "report",
-        p(&now),
-        p(&old),
-        "--format",
-        "csv",
-    ]));
+    let csv = report("csv");
     let mut r = csv::Reader::from_reader(csv.as_bytes());
     let col = r
         .headers()
@@ -567,9 +561,7 @@ fn report_keeps_protocol_versions_in_separate_tables() {
 #[test]
 fn report_reads_a_folder_of_results_folders() {
     let dir = tempfile::tempdir().unwrap();
-    let grasps =
-        harness::demo::write_demo_grasps(&harness::objects::ObjectSet::primitives(), dir.path())
-            .unwrap();
+    let grasps = demo_grasps(dir.path());
     let runs = dir.path().join("runs");
     for protocol in ["strict", "grasptta"] {
         ok(&eval_no_sim(&grasps, protocol, &runs.join(protocol), &[]));

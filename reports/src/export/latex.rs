@@ -15,14 +15,10 @@ impl Exporter for Latex {
             let lead = if sets { "ll" } else { "l" };
             out.push_str("\\begin{table}[t]\n\\centering\n");
             out.push_str(&format!(
-                "\\caption{{Protocol \\texttt{{{}}} version {} (graspbench {}{}): mean over grasps; best per object set in bold; $\\downarrow$ lower is better, $\\uparrow$ higher is better.}}\n",
+                "\\caption{{Protocol \\texttt{{{}}} version {} ({}): mean over grasps; best per object set in bold; $\\downarrow$ lower is better, $\\uparrow$ higher is better.}}\n",
                 escape(&t.protocol),
                 t.protocol_version,
-                escape(&t.versions.join(", ")),
-                t.engine
-                    .as_ref()
-                    .map(|e| format!(", drop tests in {}", escape(e)))
-                    .unwrap_or_default()
+                escape(&t.provenance())
             ));
             // One label per table: a report may hold two versions or engines of a protocol.
             let engine = t

@@ -64,17 +64,23 @@ impl Table {
         } else {
             ""
         };
+        format!(
+            "Protocol `{}` version {} ({}): mean over grasps{diversity}; n = grasps scored, failed = grasps that could not be.",
+            self.protocol,
+            self.protocol_version,
+            self.provenance()
+        )
+    }
+
+    /// `graspbench 0.1.0, drop tests in rapier3d 0.36.1`: what made the rows (no engine
+    /// when nothing was simulated).
+    pub fn provenance(&self) -> String {
         let engine = self
             .engine
             .as_ref()
             .map(|e| format!(", drop tests in {e}"))
             .unwrap_or_default();
-        format!(
-            "Protocol `{}` version {} (graspbench {}{engine}): mean over grasps{diversity}; n = grasps scored, failed = grasps that could not be.",
-            self.protocol,
-            self.protocol_version,
-            self.versions.join(", ")
-        )
+        format!("graspbench {}{engine}", self.versions.join(", "))
     }
 
     /// Whether rows come from more than one object set (then tables show the set).
