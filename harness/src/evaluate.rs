@@ -10,7 +10,9 @@ use crate::geometry::{Inside, ParityMesh, SurfaceMesh, WindingMesh};
 use crate::grasp::GraspRecord;
 use crate::hand::{hand_model, sanity, HandContext, HandMesh};
 use crate::mesh::{norm, Aabb, Mesh, Vec3};
-use crate::metrics::volume::{box_grid_volume, filled_volume, shell_volume, Solid};
+use crate::metrics::volume::{
+    box_grid_volume, deepest_in_hand, filled_volume, shell_volume, Solid,
+};
 use crate::metrics::{contact, depth, VertexFacts};
 use crate::objects::ObjectSet;
 use crate::pose::Pose;
@@ -27,9 +29,13 @@ pub const LEGACY_SIM_FAILURE_CM: f64 = 10.0;
 pub const STRICT_HOLD_CM: f64 = 2.0;
 /// `strict`: ... and turns less than this (degrees).
 pub const STRICT_HOLD_DEG: f64 = 15.0;
-/// `strict`: a grasp deeper than this in the object is not simulated and counts as
-/// dropped (m), so that penetration cannot buy a hold.
+/// `strict`: a grasp deeper than this in the object, or whose object reaches this deep
+/// into the hand, is not simulated and counts as dropped (m), so that penetration
+/// cannot buy a hold.
 pub const STRICT_GATE_M: f64 = 0.01;
+/// Lattice pitch (m) of the object's depth in the hand that the gate also reads: that of
+/// `strict`'s filled-voxel volume.
+const OBJECT_DEPTH_PITCH_M: f64 = 0.001;
 
 /// A gravity direction along one axis of the grasp frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -280,7 +286,19 @@ fn score(ev: &Evaluator, object: &PreparedObject, pose: &Pose, hand: &HandMesh) 
     let (volume_m3, _) = volume(p.volume, object, pose, hand, d.n_inside)?;
 
     let sim = if ev.options.simulate && p.sim != SimRule::None {
-        Some(simulate(ev, object, pose, hand, d.max_m)?)
+        let depth = Penetration {
+            hand_in_object_m: d.max_m,
+            // Only `strict` gates, and a grasp already over the gate needs no second depth.
+            object_in_hand_m: if p.sim == SimRule::Strict && d.max_m <= STRICT_GATE_M {
+                overlap(object, pose, &hand.closed(), |h, o, region| {
+                    deepest_in_hand(h, o, region, OBJECT_DEPTH_PITCH_M)
+                })?
+                .unwrap_or(0.0)
+            } else {
+                0.0
+            },
+        };
+        Some(simulate(ev, object, pose, hand, depth)?)
     } else {
         None
     };
@@ -390,9 +408,10 @@ fn volume(
         VolumeRule::Filled {
             pitch_m,
             hand: faces,
-        } => solid_volume(object, pose, &pick(hand, faces), |a, b, region| {
+        } => overlap(object, pose, &pick(hand, faces), |a, b, region| {
             filled_volume(a, b, region, pitch_m)
-        })?,
+        })?
+        .unwrap_or((0.0, 0)),
         // HALO returns no volume when no hand vertex is inside the object.
         VolumeRule::BoxGrid { .. } if n_inside == 0 => (0.0, 0),
         VolumeRule::ObjectVoxels { n, hand: faces } => {
@@ -412,20 +431,21 @@ fn volume(
         VolumeRule::BoxGrid {
             pitch_m,
             hand: faces,
-        } => solid_volume(object, pose, &pick(hand, faces), |a, b, region| {
+        } => overlap(object, pose, &pick(hand, faces), |a, b, region| {
             box_grid_volume(a, b, region, pitch_m)
-        })?,
+        })?
+        .unwrap_or((0.0, 0)),
     })
 }
 
-/// A volume inside both the hand mesh `hm` and the object, counted by `count` over the
-/// overlap of their boxes (hand frame); 0 when the boxes do not overlap.
-fn solid_volume(
+/// What `measure` finds in the hand mesh `hm` and the object as solids, over the
+/// overlap of their boxes (hand frame); `None` when the boxes do not overlap.
+fn overlap<T>(
     object: &PreparedObject,
     pose: &Pose,
     hm: &Mesh,
-    count: impl Fn(&Solid, &Solid, &Aabb) -> (f64, usize),
-) -> Result<(f64, usize)> {
+    measure: impl FnOnce(&Solid, &Solid, &Aabb) -> T,
+) -> Result<Option<T>> {
     let hs = SurfaceMesh::new(hm, "hand mesh")?;
     let hw = WindingMesh::new(hm);
     let identity = |q: Vec3| q;
@@ -450,10 +470,10 @@ fn solid_volume(
             .map(|q| pose.apply(*q))
             .collect::<Vec<_>>(),
     );
-    Ok(match hm.aabb().intersection(&object_box) {
-        Some(region) => count(&hand_solid, &object_solid, &region),
-        None => (0.0, 0),
-    })
+    Ok(hm
+        .aabb()
+        .intersection(&object_box)
+        .map(|region| measure(&hand_solid, &object_solid, &region)))
 }
 
 fn pick(hand: &HandMesh, faces: HandFaces) -> Mesh {
@@ -483,7 +503,7 @@ fn simulate(
     object: &PreparedObject,
     pose: &Pose,
     hand: &HandMesh,
-    max_depth_m: f64,
+    depth: Penetration,
 ) -> Result<SimOutcome> {
     let p = ev.protocol;
     // Decomposed once per object in its own frame (GraspTTA runs V-HACD on the posed
@@ -500,7 +520,7 @@ fn simulate(
         }
         SimRule::Strict => {
             // A gated grasp is not simulated: it needs no pregrasp, so no distance queries.
-            let gated = max_depth_m > STRICT_GATE_M;
+            let gated = depth.gate_note().is_some();
             let gap = |points: &[Vec3], cap: f64| {
                 if gated {
                     cap
@@ -511,10 +531,10 @@ fn simulate(
             let near = |p: Vec3, band: f64| near_to(object, pose, p, band);
             let params = crate::articulation::ArticulationParams::strict();
             match crate::articulation::articulate(hand, &gap, &near, &params) {
-                Some(art) => Ok(actuated(ev.options.engine, &body, pose, &art, max_depth_m)),
+                Some(art) => Ok(actuated(ev.options.engine, &body, pose, &art, depth)),
                 None => {
                     (ev.warn)(STATIC_STRICT_WARNING.into());
-                    Ok(static_strict(ev, &body, pose, hand, max_depth_m))
+                    Ok(static_strict(ev, &body, pose, hand, depth))
                 }
             }
         }
@@ -628,7 +648,7 @@ fn actuated(
     body: &sim::ObjectBody,
     pose: &Pose,
     art: &crate::articulation::Articulation,
-    max_depth_m: f64,
+    depth: Penetration,
 ) -> SimOutcome {
     let mut notes = Vec::new();
     if !art.clamped.is_empty() {
@@ -649,8 +669,8 @@ fn actuated(
         directions,
     };
     let params = sim::SqueezeParams::strict();
-    if max_depth_m > STRICT_GATE_M {
-        notes.insert(0, gate_note(max_depth_m));
+    if let Some(note) = depth.gate_note() {
+        notes.insert(0, note);
         // Dropped as if nothing held it, so that a mean displacement does not reward
         // the penetration that the gate exists to punish.
         return outcome(false, Some(params.free_flight_m() * 100.0), vec![], notes);
@@ -695,13 +715,31 @@ fn actuated(
     }
 }
 
-/// What `sim_status` says of a grasp that `strict`'s penetration gate stops.
-fn gate_note(max_depth_m: f64) -> String {
-    format!(
-        "gated: max depth {:.2} cm exceeds {:.0} cm, not simulated, counted as dropped",
-        max_depth_m * 100.0,
-        STRICT_GATE_M * 100.0
-    )
+/// How deep hand and object are in each other at the grasp pose (m): what `strict`'s
+/// penetration gate reads.
+#[derive(Clone, Copy, Debug)]
+struct Penetration {
+    /// The max depth: the deepest hand vertex inside the object.
+    hand_in_object_m: f64,
+    /// The deepest point of the object inside the hand ([`deepest_in_hand`]): a thin
+    /// wall through a finger or the palm, which no hand vertex is deep in.
+    object_in_hand_m: f64,
+}
+
+impl Penetration {
+    /// What `sim_status` says of a grasp that the gate stops (`None`: not stopped).
+    fn gate_note(&self) -> Option<String> {
+        let limit = STRICT_GATE_M * 100.0;
+        let (hand, object) = (self.hand_in_object_m * 100.0, self.object_in_hand_m * 100.0);
+        let what = if self.hand_in_object_m > STRICT_GATE_M {
+            format!("max depth {hand:.2} cm exceeds {limit:.0} cm")
+        } else if self.object_in_hand_m > STRICT_GATE_M {
+            format!("the object reaches {object:.2} cm into the hand (max depth {hand:.2} cm), over {limit:.0} cm")
+        } else {
+            return None;
+        };
+        Some(format!("gated: {what}, not simulated, counted as dropped"))
+    }
 }
 
 /// `strict` with a mesh hand, which cannot squeeze: the penetration gate (a static hand
@@ -712,7 +750,7 @@ fn static_strict(
     body: &sim::ObjectBody,
     pose: &Pose,
     hand: &HandMesh,
-    max_depth_m: f64,
+    depth: Penetration,
 ) -> SimOutcome {
     let p = ev.protocol;
     let engine = ev.options.engine;
@@ -727,10 +765,10 @@ fn static_strict(
         sim_status: Some(status),
         directions,
     };
-    if max_depth_m > STRICT_GATE_M {
+    if let Some(note) = depth.gate_note() {
         // Displaced as far as a free fall of the whole drop, as a grasp nothing holds.
         let fall = sim::free_fall_m(&drop_params(p.sim, [0.0, 0.0, GRAVITY]));
-        return outcome(fall * 100.0, gate_note(max_depth_m), vec![]);
+        return outcome(fall * 100.0, note, vec![]);
     }
     let hm = pick(hand, p.sim_hand);
     let sides = drop_params(p.sim, [0.0; 3]).hand_sides;

@@ -154,8 +154,10 @@ pub const PROTOCOLS: &[Protocol] = &[
         name: "strict",
         // 2: an articulated hand squeezes and holds against m g in six directions
         // (1: a static hand, the object dropped for 1 s in six directions). 3: mesh
-        // hands, which run the static drop, are gated by depth too.
-        version: 3,
+        // hands, which run the static drop, are gated by depth too. 4: the gate also
+        // reads how deep the object reaches into the hand (a thin wall through a finger
+        // or the palm, which no hand vertex is deep in).
+        version: 4,
         summary: "graspbench's corrected protocol: closed hand, winding-number inside test, filled 1 mm voxels, an articulated hand that squeezes and holds the object against its weight in six directions",
         inside: InsideTest::WindingNumber,
         depth: DepthRule::Surface,

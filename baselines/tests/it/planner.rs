@@ -298,7 +298,8 @@ fn measure_protocols_on_primitives() {
 /// presses on one side, so a pull away from the palm is unresisted), and when the hand
 /// backs 2 cm away along its palm normal so that nothing touches the object any more.
 /// Backed away but still touching, or opened flat with its fingers through the mug's
-/// handle, a grasp may hold as a hook: measured, one of the mug's does each (of 7 held).
+/// handle, a grasp may hold as a hook: measured in `strict` version 3, one of the mug's
+/// does each (of 7 held).
 #[test]
 fn strict_drops_held_grasps_backed_away_or_opened() {
     for engine in sim::built_engines() {

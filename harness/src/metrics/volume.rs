@@ -92,6 +92,71 @@ pub fn filled_volume(a: &Solid, b: &Solid, region: &Aabb, pitch: f64) -> (f64, u
     lattice_volume(a, b, origin, lo, hi, pitch)
 }
 
+/// `strict`'s depth of the object in the hand: the farthest from `hand`'s surface that a
+/// voxel centre of [`filled_volume`]'s lattice inside both solids lies (m; 0 when none
+/// is). The hand's vertices inside the object measure only one side of a penetration: a
+/// wall thinner than the hand's vertex spacing can pass through a finger or the palm with
+/// no hand vertex deep in it, and in the simulation such a hand is locked onto the wall.
+/// Blocks that cannot beat the deepest point found so far are skipped.
+pub fn deepest_in_hand(hand: &Solid, object: &Solid, region: &Aabb, pitch: f64) -> f64 {
+    let origin = [0.5 * pitch; 3];
+    let lo: [i64; 3] = region.min.map(|c| (c / pitch - 0.5).ceil() as i64);
+    let hi: [i64; 3] = region.max.map(|c| (c / pitch - 0.5).floor() as i64);
+    let mut best = 0.0;
+    if (0..3).all(|k| lo[k] <= hi[k]) {
+        deepest(
+            hand,
+            object,
+            origin,
+            lo,
+            hi,
+            pitch,
+            [State::Mixed; 2],
+            &mut best,
+        );
+    }
+    best
+}
+
+#[allow(clippy::too_many_arguments)]
+fn deepest(
+    hand: &Solid,
+    object: &Solid,
+    origin: Vec3,
+    lo: [i64; 3],
+    hi: [i64; 3],
+    pitch: f64,
+    known: [State; 2],
+    best: &mut f64,
+) {
+    let centre: Vec3 = [0, 1, 2].map(|k| origin[k] + (lo[k] + hi[k]) as f64 * 0.5 * pitch);
+    let half: Vec3 = [0, 1, 2].map(|k| (hi[k] - lo[k]) as f64 * 0.5 * pitch);
+    let radius = norm(half);
+    let mut states = known;
+    for (s, solid) in states.iter_mut().zip([hand, object]) {
+        if *s == State::Mixed {
+            *s = solid.state(centre, radius);
+        }
+        if *s == State::Outside {
+            return;
+        }
+    }
+    // No point of the block is farther from the hand's surface than its centre's
+    // distance plus the block's radius.
+    let d = hand.surface.distance((hand.to_local)(centre));
+    if d + radius <= *best {
+        return;
+    }
+    if lo == hi {
+        // A single point is never Mixed: it is inside both.
+        *best = d;
+        return;
+    }
+    let (hi_left, lo_right) = split(lo, hi);
+    deepest(hand, object, origin, lo, hi_left, pitch, states, best);
+    deepest(hand, object, origin, lo_right, hi, pitch, states, best);
+}
+
 /// `halo`: HALO's `uniform_box_sampling` grid over `region` (the overlap of the two
 /// meshes' boxes), padded by one step: per axis the points `min - pitch + i pitch`,
 /// `i = 0 ..= floor((max - min + 2 pitch) / pitch)`, inside both solids.

@@ -116,6 +116,40 @@ fn strict_gates_a_deep_mesh_hand_before_its_static_drop() {
     );
 }
 
+/// A wall thinner than the hand's vertex spacing can pass through the hand with no hand
+/// vertex in it, and a hand locked onto a wall holds it: `strict`'s gate also reads how
+/// deep the object reaches into the hand. A 4 mm plate through the middle of a 3 cm cube
+/// (the hand: its 8 corners, all 15 mm from the plate) has no max depth, and the plate's
+/// deepest point of the 1 mm lattice inside the cube, (0.5, 0.5, 0.5) mm, is 14.5 mm
+/// from the cube's faces: gated. The cube raised until its bottom face is 1 mm into the
+/// plate is not (the deepest lattice point, at z = 1.5 mm, is 0.5 mm in): it runs the
+/// six drops.
+#[test]
+fn strict_gates_a_hand_that_a_thin_wall_passes_through() {
+    let plate = cuboid([0.10, 0.10, 0.004]);
+    let f = score("strict", plate.clone(), cuboid([0.03; 3]), true);
+    assert_eq!(f.max_depth_cm, 0.0, "{f:?}");
+    let sim = f.sim.unwrap();
+    assert_eq!(sim.success, Some(false));
+    assert!(sim.directions.is_empty(), "{sim:?}");
+    let status = sim.sim_status.unwrap();
+    assert!(
+        status.starts_with("gated: the object reaches 1.45 cm into the hand (max depth 0.00 cm)"),
+        "{status}"
+    );
+    let touching = translated(cuboid([0.03; 3]), [0.0, 0.0, 0.016]);
+    let sim = score("strict", plate, touching, true).sim.unwrap();
+    assert_eq!(sim.directions.len(), 6, "{sim:?}");
+    // And the protocols that reproduce published code do not gate: their drop runs.
+    let legacy = score(
+        "grasptta",
+        cuboid([0.10, 0.10, 0.004]),
+        cuboid([0.03; 3]),
+        true,
+    );
+    assert_eq!(legacy.sim.unwrap().directions.len(), 1);
+}
+
 /// `oakink` reports the final centre's distance from the origin (its
 /// `norm(pos_end)`): an object 10 cm off the origin that falls freely is
 /// sqrt(10^2 + fall^2) cm away; at the origin it is the fall alone.
