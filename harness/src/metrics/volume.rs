@@ -86,10 +86,15 @@ impl Solid<'_> {
 /// surface crosses are classified at once and only blocks on a surface are split.
 /// Returns (volume m^3, points counted).
 pub fn filled_volume(a: &Solid, b: &Solid, region: &Aabb, pitch: f64) -> (f64, usize) {
-    let origin = [0.5 * pitch; 3];
+    let (origin, lo, hi) = centred_lattice(region, pitch);
+    lattice_volume(a, b, origin, lo, hi, pitch)
+}
+
+/// [`filled_volume`]'s lattice over `region`: its origin and the index range inside.
+fn centred_lattice(region: &Aabb, pitch: f64) -> (Vec3, [i64; 3], [i64; 3]) {
     let lo: [i64; 3] = region.min.map(|c| (c / pitch - 0.5).ceil() as i64);
     let hi: [i64; 3] = region.max.map(|c| (c / pitch - 0.5).floor() as i64);
-    lattice_volume(a, b, origin, lo, hi, pitch)
+    ([0.5 * pitch; 3], lo, hi)
 }
 
 /// `strict`'s depth of the object in the hand: the farthest from `hand`'s surface that a
@@ -99,9 +104,7 @@ pub fn filled_volume(a: &Solid, b: &Solid, region: &Aabb, pitch: f64) -> (f64, u
 /// no hand vertex deep in it, and in the simulation such a hand is locked onto the wall.
 /// Blocks that cannot beat the deepest point found so far are skipped.
 pub fn deepest_in_hand(hand: &Solid, object: &Solid, region: &Aabb, pitch: f64) -> f64 {
-    let origin = [0.5 * pitch; 3];
-    let lo: [i64; 3] = region.min.map(|c| (c / pitch - 0.5).ceil() as i64);
-    let hi: [i64; 3] = region.max.map(|c| (c / pitch - 0.5).floor() as i64);
+    let (origin, lo, hi) = centred_lattice(region, pitch);
     let mut best = 0.0;
     if (0..3).all(|k| lo[k] <= hi[k]) {
         deepest(
@@ -129,18 +132,9 @@ fn deepest(
     known: [State; 2],
     best: &mut f64,
 ) {
-    let centre: Vec3 = [0, 1, 2].map(|k| origin[k] + (lo[k] + hi[k]) as f64 * 0.5 * pitch);
-    let half: Vec3 = [0, 1, 2].map(|k| (hi[k] - lo[k]) as f64 * 0.5 * pitch);
-    let radius = norm(half);
-    let mut states = known;
-    for (s, solid) in states.iter_mut().zip([hand, object]) {
-        if *s == State::Mixed {
-            *s = solid.state(centre, radius);
-        }
-        if *s == State::Outside {
-            return;
-        }
-    }
+    let Some((centre, radius, states)) = block(hand, object, origin, lo, hi, pitch, known) else {
+        return;
+    };
     // No point of the block is farther from the hand's surface than its centre's
     // distance plus the block's radius.
     let d = hand.surface.distance((hand.to_local)(centre));
@@ -220,6 +214,32 @@ fn collect(
     }
 }
 
+/// The lattice block `lo..=hi`'s centre and bounding radius, and the two solids' states
+/// over it (those in `known` kept); `None` when it is outside either.
+fn block(
+    a: &Solid,
+    b: &Solid,
+    origin: Vec3,
+    lo: [i64; 3],
+    hi: [i64; 3],
+    pitch: f64,
+    known: [State; 2],
+) -> Option<(Vec3, f64, [State; 2])> {
+    let centre: Vec3 = [0, 1, 2].map(|k| origin[k] + (lo[k] + hi[k]) as f64 * 0.5 * pitch);
+    let half: Vec3 = [0, 1, 2].map(|k| (hi[k] - lo[k]) as f64 * 0.5 * pitch);
+    let radius = norm(half);
+    let mut states = known;
+    for (s, solid) in states.iter_mut().zip([a, b]) {
+        if *s == State::Mixed {
+            *s = solid.state(centre, radius);
+        }
+        if *s == State::Outside {
+            return None;
+        }
+    }
+    Some((centre, radius, states))
+}
+
 /// Halves a block of grid indices across its longest side: the first half's upper
 /// corner and the second half's lower corner.
 fn split(lo: [i64; 3], hi: [i64; 3]) -> ([i64; 3], [i64; 3]) {
@@ -256,18 +276,9 @@ fn count(
     pitch: f64,
     known: [State; 2],
 ) -> u64 {
-    let centre: Vec3 = [0, 1, 2].map(|k| origin[k] + (lo[k] + hi[k]) as f64 * 0.5 * pitch);
-    let half: Vec3 = [0, 1, 2].map(|k| (hi[k] - lo[k]) as f64 * 0.5 * pitch);
-    let radius = norm(half);
-    let mut states = known;
-    for (s, solid) in states.iter_mut().zip([a, b]) {
-        if *s == State::Mixed {
-            *s = solid.state(centre, radius);
-        }
-        if *s == State::Outside {
-            return 0;
-        }
-    }
+    let Some((_, _, states)) = block(a, b, origin, lo, hi, pitch, known) else {
+        return 0;
+    };
     if states == [State::Inside; 2] {
         return (0..3).map(|k| (hi[k] - lo[k] + 1) as u64).product();
     }
