@@ -520,7 +520,7 @@ fn simulate(
         }
         SimRule::Strict => {
             // A gated grasp is not simulated: it needs no pregrasp, so no distance queries.
-            let gated = depth.gate_note().is_some();
+            let gated = depth.gated();
             let gap = |points: &[Vec3], cap: f64| {
                 if gated {
                     cap
@@ -727,16 +727,22 @@ struct Penetration {
 }
 
 impl Penetration {
+    /// Whether the gate stops the grasp: either depth over [`STRICT_GATE_M`].
+    fn gated(&self) -> bool {
+        self.hand_in_object_m.max(self.object_in_hand_m) > STRICT_GATE_M
+    }
+
     /// What `sim_status` says of a grasp that the gate stops (`None`: not stopped).
     fn gate_note(&self) -> Option<String> {
+        if !self.gated() {
+            return None;
+        }
         let limit = STRICT_GATE_M * 100.0;
         let (hand, object) = (self.hand_in_object_m * 100.0, self.object_in_hand_m * 100.0);
         let what = if self.hand_in_object_m > STRICT_GATE_M {
             format!("max depth {hand:.2} cm exceeds {limit:.0} cm")
-        } else if self.object_in_hand_m > STRICT_GATE_M {
-            format!("the object reaches {object:.2} cm into the hand (max depth {hand:.2} cm), over {limit:.0} cm")
         } else {
-            return None;
+            format!("the object reaches {object:.2} cm into the hand (max depth {hand:.2} cm), over {limit:.0} cm")
         };
         Some(format!("gated: {what}, not simulated, counted as dropped"))
     }
