@@ -44,6 +44,10 @@ pub struct HandFrame {
     pub finger_dir: Vec3,
     pub min_flex: [f64; N_JOINTS - 1],
     pub max_flex: [f64; N_JOINTS - 1],
+    /// The thumb base's bone at rest (unit), signed so that a positive
+    /// [`HandConfig::thumb_twist`] about it turns the thumb's flexion across the palm
+    /// toward the fingers (opposition) for either side.
+    pub thumb_bone: Vec3,
     /// Vertices of each zone ([`ZONE_NAMES`]).
     pub zones: Vec<Vec<usize>>,
     /// For joint j (index j - 1): the vertices dominated by j or a joint below it.
@@ -95,6 +99,7 @@ impl HandFrame {
         let palm_normal = [0.0, -1.0, 0.0];
         let f = sub(joints[4], joints[0]);
         let f = sub(f, scale(palm_normal, dot(f, palm_normal)));
+        let thumb_bone = opposing_bone(&joints, &axes);
         let mut max_flex = [0.0; N_JOINTS - 1];
         for (k, d) in MAX_FLEX_DEG.iter().flatten().enumerate() {
             max_flex[k] = d.to_radians();
@@ -109,6 +114,7 @@ impl HandFrame {
             finger_dir: scale(f, 1.0 / norm(f)),
             min_flex: [MIN_FLEX_DEG.to_radians(); N_JOINTS - 1],
             max_flex,
+            thumb_bone,
             zones: ZONE_NAMES.iter().map(|z| zone_vertices(hand, z)).collect(),
             segments,
             in_zone: hand
@@ -123,12 +129,7 @@ impl HandFrame {
     /// The joint transforms of a configuration.
     pub fn posed(&self, cfg: &HandConfig) -> PosedHand {
         let mut rotations = vec![cfg.rotation];
-        for j in 1..N_JOINTS {
-            rotations.push(Pose::rotation_from_axis_angle(scale(
-                self.axes[j - 1],
-                cfg.flex[j - 1],
-            )));
-        }
+        rotations.extend((1..N_JOINTS).map(|j| self.joint_rotation(cfg, j)));
         let global = forward(&self.hand.rig.parents, &rotations, &self.joints);
         let rel = global
             .iter()
@@ -142,6 +143,18 @@ impl HandFrame {
             })
             .collect();
         PosedHand { global, rel }
+    }
+
+    /// Joint `j`'s rotation in its parent's frame: its flexion, and for the thumb's base
+    /// that flexion turned about the bone by the configuration's twist.
+    fn joint_rotation(&self, cfg: &HandConfig, j: usize) -> Mat3 {
+        let flex = Pose::rotation_from_axis_angle(scale(self.axes[j - 1], cfg.flex[j - 1]));
+        if j == THUMB_BASE && cfg.thumb_twist != 0.0 {
+            let twist = Pose::rotation_from_axis_angle(scale(self.thumb_bone, cfg.thumb_twist));
+            mat3::mul(&twist, &flex)
+        } else {
+            flex
+        }
     }
 
     /// Vertex `i` of the posed hand (linear blend skinning, as the harness poses it).
@@ -176,10 +189,13 @@ impl HandFrame {
     /// A record's hand for a configuration.
     pub fn spec(&self, cfg: &HandConfig, model: &str) -> HandSpec {
         let mut pose = vec![0.0; N_POSE - 3];
-        for j in 0..N_JOINTS - 1 {
-            for c in 0..3 {
-                pose[3 * j + c] = cfg.flex[j] * self.axes[j][c];
-            }
+        for j in 1..N_JOINTS {
+            let a = if j == THUMB_BASE && cfg.thumb_twist != 0.0 {
+                Pose::axis_angle_from_rotation(&self.joint_rotation(cfg, j))
+            } else {
+                scale(self.axes[j - 1], cfg.flex[j - 1])
+            };
+            pose[3 * (j - 1)..3 * j].copy_from_slice(&a);
         }
         HandSpec {
             model: model.into(),
@@ -207,12 +223,17 @@ pub struct PosedHand {
 }
 
 /// A hand configuration: global rotation (about the wrist joint, as MANO's
-/// `global_orient`), translation, and each joint's flexion about its axis.
+/// `global_orient`), translation, each joint's flexion about its axis, and the thumb
+/// base's twist.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HandConfig {
     pub rotation: Mat3,
     pub transl: Vec3,
     pub flex: [f64; N_JOINTS - 1],
+    /// The thumb base's turn (rad) about its own bone ([`HandFrame::thumb_bone`]), after
+    /// its flexion: it swings the flexing thumb across the palm to oppose the fingers,
+    /// which flexion alone (a curl out of the palm's plane) does not.
+    pub thumb_twist: f64,
 }
 
 impl HandConfig {
@@ -230,7 +251,34 @@ impl HandConfig {
             rotation,
             transl: sub(sub(centre, rc), j0),
             flex,
+            thumb_twist: 0.0,
         }
+    }
+}
+
+/// The thumb's base joint (MANO's joint order).
+pub const THUMB_BASE: usize = 13;
+
+/// The thumb base's rest bone, signed so that twisting a flexed thumb about it brings
+/// the thumb tip nearer the middle finger's base: the side's opposition.
+fn opposing_bone(joints: &[Vec3; N_JOINTS], axes: &[Vec3; N_JOINTS - 1]) -> Vec3 {
+    let b = sub(joints[THUMB_BASE + 1], joints[THUMB_BASE]);
+    let b = scale(b, 1.0 / norm(b));
+    let tip_gap = |sign: f64| {
+        let r = mat3::mul(
+            &Pose::rotation_from_axis_angle(scale(b, sign * 0.5)),
+            &Pose::rotation_from_axis_angle(scale(axes[THUMB_BASE - 1], 0.7)),
+        );
+        let tip = add(
+            joints[THUMB_BASE],
+            mat3::mul_vec(&r, sub(joints[THUMB_BASE + 2], joints[THUMB_BASE])),
+        );
+        norm(sub(tip, joints[4]))
+    };
+    if tip_gap(1.0) <= tip_gap(-1.0) {
+        b
+    } else {
+        scale(b, -1.0)
     }
 }
 

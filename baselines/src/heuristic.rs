@@ -13,6 +13,10 @@
 //! 3. **Fingers**: each finger closes base to tip: stage k turns joints k..3 together
 //!    towards their limits ([`crate::hand_frame::MAX_FLEX_DEG`]) until a vertex of the moving part is
 //!    [`CONTACT_DEPTH`] in (steps then bisection on the angle), then joint k is kept.
+//!    The thumb is closed at each of [`THUMB_TWISTS_DEG`] (its base turned about its own
+//!    bone, which swings its flexion across the palm) and the twist whose contacts best
+//!    oppose the fingers' is kept: flexion alone curls the open hand's thumb out of the
+//!    palm's plane, beside the fingers rather than against them.
 //! 4. **Choice**: steps 1-3 are done for [`CANDIDATES`] approaches; the one whose
 //!    contacts best oppose each other ([`Planner::imbalance`]: the least net wrench that
 //!    pushes along the contacts' normals can leave on the object) is kept, ties to the
@@ -40,7 +44,7 @@ use harness::Pose;
 
 use harness::rng::SplitMix64;
 
-use crate::hand_frame::{frame, record, HandConfig, HandFrame, SurfaceSamples};
+use crate::hand_frame::{frame, record, HandConfig, HandFrame, SurfaceSamples, THUMB_BASE};
 
 /// How far inside (m) the palm and each finger go before they stop.
 pub const CONTACT_DEPTH: f64 = 0.0015;
@@ -56,6 +60,14 @@ pub const ZONE_REACH: f64 = 0.05;
 /// 80 grasps (`-n 8 --seed 0`), `strict` held 15 with 4 candidates chosen by how they
 /// surround the object, 26 with 12 chosen by opposition, 23 with 24 (docs/protocols.md).
 pub const CANDIDATES: usize = 12;
+/// Twists of the thumb's base toward the fingers (degrees, [`HandConfig::thumb_twist`])
+/// the planner closes the thumb at, keeping the best opposed; within `strict`'s thumb
+/// range (±45).
+pub const THUMB_TWISTS_DEG: [f64; 4] = [0.0, 15.0, 30.0, 40.0];
+/// A candidate whose object reaches farther than this into the hand (m,
+/// [`Planner::object_in_hand`]) is chosen only when every candidate does: half of
+/// `strict`'s gate.
+pub const PIERCE_LIMIT: f64 = 0.005;
 /// A vertex this close to the surface (m) is a contact for [`Planner::imbalance`].
 pub const CONTACT_BAND: f64 = 0.003;
 /// [`Planner::imbalance`] balances at most this many contacts (every k-th vertex).
@@ -135,13 +147,15 @@ impl Planner {
     /// contacts best oppose each other ([`Planner::imbalance`]) refined.
     pub fn plan(&self, hand: &HandFrame, seed: u64) -> Plan {
         let mut rng = SplitMix64::seeded(seed);
-        let mut best: Option<(f64, f64, Vec3, Vec3, HandConfig)> = None;
+        let mut best: Option<((bool, f64), f64, Vec3, Vec3, HandConfig)> = None;
         for _ in 0..CANDIDATES {
             let (point, normal) = self.approach(&mut rng);
             let roll_dir = self.roll(&mut rng, normal);
             let mut config = self.place_palm(hand, point, normal, roll_dir);
             self.close_fingers(hand, &mut config);
-            let score = -self.imbalance(hand, &config);
+            // A candidate the object passes through comes after every other.
+            let clear = self.object_in_hand(hand, &config) <= PIERCE_LIMIT;
+            let score = (clear, -self.imbalance(hand, &config));
             let objective = self.objective(hand, &config).total();
             let better = best
                 .as_ref()
@@ -151,13 +165,19 @@ impl Planner {
             }
         }
         let (score, objective_before, point, normal, config) = best.expect("candidates");
-        let config = self.refine(hand, &config, REFINE_STEPS);
+        let refined = self.refine(hand, &config, REFINE_STEPS);
+        // Refinement sees hand vertices only: it may close a finger onto a thin wall.
+        let config = if score.0 && self.object_in_hand(hand, &refined) > PIERCE_LIMIT {
+            config
+        } else {
+            refined
+        };
         let objective_after = self.objective(hand, &config).total();
         Plan {
             config,
             approach_point: point,
             approach_normal: normal,
-            imbalance: -score,
+            imbalance: -score.1,
             objective_before,
             objective_after,
         }
@@ -195,6 +215,34 @@ impl Planner {
         let contacts: Vec<_> = contacts.into_iter().step_by(every).collect();
         let centre = mean(&contacts.iter().map(|c| c.point).collect::<Vec<_>>());
         harness::grip::balanced_forces(&contacts, centre, IMBALANCE_LEVER, 0.0).1
+    }
+
+    /// How far (m) the object reaches into the closed hand at `cfg`: the deepest of the
+    /// object's surface samples inside the hand, by its distance from the hand's surface
+    /// (0 when none is). Closing and refinement see hand vertices inside the object; a
+    /// wall thinner than a finger passes between them unseen, and `strict` gates a grasp
+    /// whose object reaches more than 1 cm into the hand.
+    pub fn object_in_hand(&self, hand: &HandFrame, cfg: &HandConfig) -> f64 {
+        let posed = hand.posed(cfg);
+        let n = hand.hand.rig.v_template.len();
+        let mesh = Mesh {
+            vertices: (0..n).map(|i| hand.vertex(&posed, i)).collect(),
+            faces: hand.hand.closed_faces.to_vec(),
+        };
+        let b = mesh.aabb();
+        let near: Vec<Vec3> = self
+            .samples
+            .points
+            .iter()
+            .map(|s| s.0)
+            .filter(|p| (0..3).all(|k| p[k] >= b.min[k] && p[k] <= b.max[k]))
+            .collect();
+        if near.is_empty() {
+            return 0.0;
+        }
+        let field = SignedDistance::new(&mesh, "the posed hand")
+            .expect("the open hand's closed mesh has a search tree");
+        near.iter().map(|&p| -field.at(p)).fold(0.0, f64::max)
     }
 
     /// A surface point and outward normal with a clear approach.
@@ -330,35 +378,63 @@ impl Planner {
         at(h)
     }
 
-    /// Closes each finger base to tip until it is [`CONTACT_DEPTH`] in.
+    /// Closes each finger base to tip until it is [`CONTACT_DEPTH`] in, the thumb at the
+    /// twist that best opposes the fingers ([`Planner::oppose_thumb`]).
     pub fn close_fingers(&self, hand: &HandFrame, cfg: &mut HandConfig) {
-        for finger in 0..5 {
-            for k in 0..3 {
-                let moving: Vec<usize> = (3 * finger + 1 + k..3 * finger + 4).collect();
-                let start = cfg.flex;
-                let with = |s: f64| {
-                    let mut c = cfg.clone();
-                    for &j in &moving {
-                        c.flex[j - 1] = start[j - 1] + s * (hand.max_flex[j - 1] - start[j - 1]);
-                    }
-                    c
-                };
-                let verts = &hand.segments[moving[0] - 1];
-                let ok = |s: f64| {
-                    !hand.too_deep(&self.field, &hand.posed(&with(s)), verts, CONTACT_DEPTH)
-                };
-                let step = 0.125;
-                let mut s = 0.0;
-                while s < 1.0 && ok(s + step) {
-                    s += step;
-                }
-                let s = if s >= 1.0 {
-                    1.0
-                } else {
-                    bisect_n(s, s + step, 8, ok)
-                };
-                *cfg = with(s);
+        for finger in 0..4 {
+            self.close_finger(hand, cfg, finger);
+        }
+        self.oppose_thumb(hand, cfg);
+    }
+
+    /// Closes the thumb at each of [`THUMB_TWISTS_DEG`] and keeps the one whose contacts
+    /// best oppose the rest ([`Planner::imbalance`]), ties to the smaller twist; a twist
+    /// that puts the open thumb more than [`CONTACT_DEPTH`] in is skipped.
+    fn oppose_thumb(&self, hand: &HandFrame, cfg: &mut HandConfig) {
+        let thumb = &hand.segments[THUMB_BASE - 1];
+        let mut best: Option<(f64, HandConfig)> = None;
+        for deg in THUMB_TWISTS_DEG {
+            let mut c = cfg.clone();
+            c.thumb_twist = deg.to_radians();
+            if deg != 0.0 && hand.too_deep(&self.field, &hand.posed(&c), thumb, CONTACT_DEPTH) {
+                continue;
             }
+            self.close_finger(hand, &mut c, 4);
+            let score = self.imbalance(hand, &c);
+            if best.as_ref().is_none_or(|b| score < b.0) {
+                best = Some((score, c));
+            }
+        }
+        *cfg = best.expect("the untwisted thumb is always tried").1;
+    }
+
+    /// Closes one finger base to tip: stage k turns joints k..3 together towards their
+    /// limits until a vertex of the moving part is [`CONTACT_DEPTH`] in.
+    fn close_finger(&self, hand: &HandFrame, cfg: &mut HandConfig, finger: usize) {
+        for k in 0..3 {
+            let moving: Vec<usize> = (3 * finger + 1 + k..3 * finger + 4).collect();
+            let start = cfg.flex;
+            let with = |s: f64| {
+                let mut c = cfg.clone();
+                for &j in &moving {
+                    c.flex[j - 1] = start[j - 1] + s * (hand.max_flex[j - 1] - start[j - 1]);
+                }
+                c
+            };
+            let verts = &hand.segments[moving[0] - 1];
+            let ok =
+                |s: f64| !hand.too_deep(&self.field, &hand.posed(&with(s)), verts, CONTACT_DEPTH);
+            let step = 0.125;
+            let mut s = 0.0;
+            while s < 1.0 && ok(s + step) {
+                s += step;
+            }
+            let s = if s >= 1.0 {
+                1.0
+            } else {
+                bisect_n(s, s + step, 8, ok)
+            };
+            *cfg = with(s);
         }
     }
 
@@ -547,6 +623,7 @@ impl Prepared for Planner {
                 "approach_point": plan.approach_point,
                 "approach_normal": plan.approach_normal,
                 "imbalance": plan.imbalance,
+                "thumb_twist_deg": plan.config.thumb_twist.to_degrees(),
                 "objective_before": plan.objective_before,
                 "objective_after": plan.objective_after,
             }),

@@ -174,7 +174,7 @@ pub fn generate_file(
     let _lock = crate::lock::lock_file(out)?;
     let progress_file = progress_path(out);
     cut_to_recorded_progress(out, &progress_file)?;
-    let done = complete_objects(out, generator.name(), opts.n)?;
+    let done = complete_objects(out, generator.name(), opts)?;
     let mut file = OpenOptions::new()
         .create(true)
         .append(true)
@@ -323,7 +323,12 @@ fn object_grasps(
 /// Objects with all `n` grasps of `method` already in `path`; a torn last line (an
 /// interrupted write) is cut off, and an object with some but not all of its grasps is
 /// an error (the file was not written by this run's settings).
-fn complete_objects(path: &Path, method: &str, n: usize) -> Result<BTreeSet<String>> {
+fn complete_objects(
+    path: &Path,
+    method: &str,
+    opts: &GenerateOptions,
+) -> Result<BTreeSet<String>> {
+    let n = opts.n;
     let Ok(f) = std::fs::File::open(path) else {
         return Ok(BTreeSet::new());
     };
@@ -355,6 +360,22 @@ fn complete_objects(path: &Path, method: &str, n: usize) -> Result<BTreeSet<Stri
                 format!(
                     "holds grasps of method `{}`, not `{method}`; use a new --out file",
                     rec.method
+                ),
+            ));
+        }
+        // A rerun with another --seed must not keep the first run's grasps as its own.
+        let index = rec.id.rsplit('/').next().and_then(|k| k.parse::<usize>().ok());
+        let expected = index.map(|k| grasp_seed(opts.seed, &rec.object, k));
+        if expected.is_none() || rec.seed != expected {
+            return Err(Error::line(
+                path,
+                lineno,
+                format!(
+                    "grasp `{}` was not made with --seed {} (its seed is {}); rerun with the \
+                     earlier run's --seed to finish it, or use a new --out file",
+                    rec.id,
+                    opts.seed,
+                    rec.seed.map_or("missing".into(), |s| s.to_string())
                 ),
             ));
         }

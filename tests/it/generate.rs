@@ -19,7 +19,9 @@ fn generate(out: &std::path::Path, args: &[&str]) -> (String, String) {
 }
 
 /// The same seed gives the same records whatever the thread count; a rerun into the
-/// same file keeps what is there; every record is a valid grasp with its own seed.
+/// same file keeps what is there, and one with another seed is refused (naming the line)
+/// instead of keeping the first seed's grasps as its own; every record is a valid grasp
+/// with its own seed.
 #[test]
 fn generate_is_deterministic_and_resumes() {
     let dir = tempfile::tempdir().unwrap();
@@ -52,6 +54,24 @@ fn generate_is_deterministic_and_resumes() {
     let (again, log) = run("a.jsonl", "2");
     assert_eq!(again, a);
     assert!(log.contains("5 objects kept"), "{log}");
+    let path = dir.path().join("a.jsonl");
+    let o = graspbench(&[
+        "generate",
+        "--objects",
+        "builtin:primitives",
+        "--out",
+        path.to_str().unwrap(),
+        "--method",
+        "heuristic",
+        "-n",
+        "1",
+        "--seed",
+        "4",
+    ]);
+    let err = stderr(&o);
+    assert!(!o.status.success(), "{err}");
+    assert!(err.contains("a.jsonl:1:") && err.contains("--seed 4"), "{err}");
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), a, "the file is untouched");
 }
 
 /// `ghop` (shipped prior, a few SDS iterations) gives the same bytes at 1 and 2 threads,

@@ -143,7 +143,8 @@ fn planner_posing_matches_the_harness() {
             for (j, f) in flex.iter_mut().enumerate() {
                 *f = rng.range(hand.min_flex[j], hand.max_flex[j]);
             }
-            let cfg = HandConfig::with_palm_at(hand, rng.rotation(), [0.01, 0.02, -0.03], flex);
+            let mut cfg = HandConfig::with_palm_at(hand, rng.rotation(), [0.01, 0.02, -0.03], flex);
+            cfg.thumb_twist = rng.range(0.0, 0.7);
             let built = open::hand(side).build(&hand.spec(&cfg, "open")).unwrap();
             let posed = hand.posed(&cfg);
             for (i, v) in built.vertices.iter().enumerate() {
@@ -152,6 +153,69 @@ fn planner_posing_matches_the_harness() {
                 assert!(err < 1e-9, "{side:?} vertex {i}: {err}");
             }
         }
+    }
+}
+
+/// No grasp the planner makes has the object reaching into the hand as far as `strict`'s
+/// gate (1 cm): on the primitives' mug, whose 4 mm walls pass between a finger's vertices
+/// (3 of these 16 were gated before the planner measured it), the deepest point of the
+/// object inside the closed hand by the harness's 1 mm lattice, which is not the
+/// planner's own measure (its surface samples), stays under 1 cm.
+#[test]
+fn planner_keeps_thin_walls_out_of_the_hand() {
+    use harness::geometry::{SurfaceMesh, WindingMesh};
+    use harness::metrics::volume::{deepest_in_hand, Solid};
+    let mesh = spec_of(Builtin::Mug).load().unwrap();
+    let identity = |q: harness::mesh::Vec3| q;
+    let os = SurfaceMesh::new(&mesh, "mug").unwrap();
+    let ow = WindingMesh::new(&mesh);
+    let object = Solid {
+        surface: &os,
+        winding: &ow,
+        watertight: mesh.is_watertight(),
+        to_local: &identity,
+    };
+    for rec in grasps(&Heuristic, Builtin::Mug, 16, 0) {
+        let hand = open::hand(Side::Right).build(&rec.hand).unwrap().closed();
+        let (hs, hw) = (SurfaceMesh::new(&hand, "hand").unwrap(), WindingMesh::new(&hand));
+        let solid = Solid {
+            surface: &hs,
+            winding: &hw,
+            watertight: hand.is_watertight(),
+            to_local: &identity,
+        };
+        let depth = match hand.aabb().intersection(&mesh.aabb()) {
+            Some(region) => deepest_in_hand(&solid, &object, &region, 0.001),
+            None => 0.0,
+        };
+        assert!(depth < 0.01, "{}: the mug reaches {depth} m into the hand", rec.id);
+    }
+}
+
+/// The thumb base's twist is opposition on either side: it brings the flexed thumb's end
+/// joint nearer the index finger's (flexed too) and the palm's centre.
+#[test]
+fn thumb_twist_opposes_the_fingers() {
+    use baselines::hand_frame::{HandConfig, THUMB_BASE};
+    use harness::mesh::{add, norm, sub};
+    for side in [Side::Right, Side::Left] {
+        let hand = frame(side);
+        let mut flex = [0.0; 15];
+        flex[..3].copy_from_slice(&[0.6, 0.6, 0.3]);
+        flex[THUMB_BASE - 1] = 0.6;
+        let tip = |twist: f64| {
+            let identity = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+            let mut cfg = HandConfig::with_palm_at(hand, identity, [0.0; 3], flex);
+            cfg.thumb_twist = twist;
+            let posed = hand.posed(&cfg);
+            // Joint positions; the palm centre is at the origin.
+            let at = |j: usize| add(posed.global[j].t, cfg.transl);
+            (norm(sub(at(15), at(3))), norm(at(15)))
+        };
+        let (index0, palm0) = tip(0.0);
+        let (index1, palm1) = tip(0.6);
+        assert!(index1 < index0 - 0.005, "{side:?}: {index1} vs {index0}");
+        assert!(palm1 < palm0, "{side:?}: {palm1} vs {palm0}");
     }
 }
 
