@@ -48,6 +48,8 @@ pub struct HandFrame {
     /// [`HandConfig::thumb_twist`] about it turns the thumb's flexion across the palm
     /// toward the fingers (opposition) for either side.
     pub thumb_bone: Vec3,
+    /// Whether each vertex moves with the thumb (any skinning weight on its joints).
+    pub moved_by_thumb: Vec<bool>,
     /// Vertices of each zone ([`ZONE_NAMES`]).
     pub zones: Vec<Vec<usize>>,
     /// For joint j (index j - 1): the vertices dominated by j or a joint below it.
@@ -115,6 +117,12 @@ impl HandFrame {
             min_flex: [MIN_FLEX_DEG.to_radians(); N_JOINTS - 1],
             max_flex,
             thumb_bone,
+            moved_by_thumb: hand
+                .rig
+                .weights
+                .chunks(N_JOINTS)
+                .map(|w| w[THUMB_BASE..].iter().any(|&x| x != 0.0))
+                .collect(),
             zones: ZONE_NAMES.iter().map(|z| zone_vertices(hand, z)).collect(),
             segments,
             in_zone: hand

@@ -22,20 +22,26 @@
 //!    pushes along the contacts' normals can leave on the object) is kept, ties to the
 //!    lower objective. A hand whose fingers only curl toward the wrist cannot squeeze
 //!    without pushing the object away; one with a thumb or palm opposite can.
+//!    A candidate the object reaches more than [`PIERCE_LIMIT`] into
+//!    ([`Planner::object_in_hand`]) comes after every other: the vertex tests of steps
+//!    2-3 do not see a thin wall pass between a finger's vertices, which `strict` gates.
 //! 5. **Refinement**: [`REFINE_STEPS`] Adam steps on rotation, translation and the 15
 //!    flexion angles of G-HOP's refinement objective (cm^2): for each of the 6 contact
 //!    zones, the squared distance of its closest vertex when that is outside and within
 //!    5 cm (0 when a zone vertex is inside), plus [`PENETRATION_WEIGHT`] x the squared
 //!    depth of every inside vertex. Gradients are analytic: the closest surface point
 //!    gives each vertex's distance gradient, the kinematic tree its motion per
-//!    parameter. The best iterate is kept.
+//!    parameter. The best iterate is kept, unless it lets the object in past
+//!    [`PIERCE_LIMIT`] where the unrefined grasp did not.
 //!
 //! Everything is seeded and single-threaded per grasp, so a grasp depends on its seed
 //! only.
 
 use harness::error::{Error, Result};
 use harness::generate::{GenerateOptions, GraspGenerator, Prepared, Target};
+use harness::geometry::PseudoNormalMesh;
 use harness::grasp::GraspRecord;
+use harness::grip::Contact;
 use harness::hand::kinematics::N_JOINTS;
 use harness::mat3::{self, Mat3};
 use harness::mesh::{add, cross, dot, norm, scale, sub, Mesh, Vec3};
@@ -44,7 +50,9 @@ use harness::Pose;
 
 use harness::rng::SplitMix64;
 
-use crate::hand_frame::{frame, record, HandConfig, HandFrame, SurfaceSamples, THUMB_BASE};
+use crate::hand_frame::{
+    frame, record, HandConfig, HandFrame, PosedHand, SurfaceSamples, THUMB_BASE,
+};
 
 /// How far inside (m) the palm and each finger go before they stop.
 pub const CONTACT_DEPTH: f64 = 0.0015;
@@ -152,10 +160,10 @@ impl Planner {
             let (point, normal) = self.approach(&mut rng);
             let roll_dir = self.roll(&mut rng, normal);
             let mut config = self.place_palm(hand, point, normal, roll_dir);
-            self.close_fingers(hand, &mut config);
+            let imbalance = self.close_fingers(hand, &mut config);
             // A candidate the object passes through comes after every other.
             let clear = self.object_in_hand(hand, &config) <= PIERCE_LIMIT;
-            let score = (clear, -self.imbalance(hand, &config));
+            let score = (clear, -imbalance);
             let objective = self.objective(hand, &config).total();
             let better = best
                 .as_ref()
@@ -190,31 +198,36 @@ impl Planner {
     /// friction). 0 when some pushes cancel exactly (a pinch, fingers against the palm),
     /// near 1 when every contact pushes the same way; 1 without contacts.
     pub fn imbalance(&self, hand: &HandFrame, cfg: &HandConfig) -> f64 {
-        let posed = hand.posed(cfg);
-        let mut contacts = Vec::new();
-        for i in 0..hand.hand.rig.v_template.len() {
-            let v = hand.vertex(&posed, i);
-            let Some((sd, c)) = self.field.closest_within(v, CONTACT_BAND) else {
-                continue;
-            };
-            let d = sd.abs();
-            if d < 1e-5 {
-                continue;
-            }
-            // The outward normal at c is (v - c)/d outside and (c - v)/d inside.
-            contacts.push(harness::grip::Contact {
-                link: 1,
-                point: v,
-                normal: scale(sub(v, c), sd.signum() / d),
-            });
-        }
-        if contacts.is_empty() {
-            return 1.0;
-        }
-        let every = contacts.len().div_ceil(IMBALANCE_CONTACTS);
-        let contacts: Vec<_> = contacts.into_iter().step_by(every).collect();
-        let centre = mean(&contacts.iter().map(|c| c.point).collect::<Vec<_>>());
-        harness::grip::balanced_forces(&contacts, centre, IMBALANCE_LEVER, 0.0).1
+        let n = hand.hand.rig.v_template.len();
+        balance(self.contacts(hand, &hand.posed(cfg), 0..n))
+    }
+
+    /// The hand's contacts among vertices `which` (in order), each with its vertex.
+    fn contacts(
+        &self,
+        hand: &HandFrame,
+        posed: &PosedHand,
+        which: impl Iterator<Item = usize>,
+    ) -> Vec<(usize, Contact)> {
+        which
+            .filter_map(|i| {
+                let v = hand.vertex(posed, i);
+                let (sd, c) = self.field.closest_within(v, CONTACT_BAND)?;
+                let d = sd.abs();
+                // The outward normal at c is (v - c)/d outside and (c - v)/d inside.
+                (d >= 1e-5).then(|| {
+                    let normal = scale(sub(v, c), sd.signum() / d);
+                    (
+                        i,
+                        Contact {
+                            link: 1,
+                            point: v,
+                            normal,
+                        },
+                    )
+                })
+            })
+            .collect()
     }
 
     /// How far (m) the object reaches into the closed hand at `cfg`: the deepest of the
@@ -240,9 +253,13 @@ impl Planner {
         if near.is_empty() {
             return 0.0;
         }
-        let field = SignedDistance::new(&mesh, "the posed hand")
-            .expect("the open hand's closed mesh has a search tree");
-        near.iter().map(|&p| -field.at(p)).fold(0.0, f64::max)
+        // The closed hand is manifold and consistently oriented, so the closest feature's
+        // pseudo-normal decides inside in the same query as the distance.
+        let field = PseudoNormalMesh::new(&mesh, "the posed hand")
+            .expect("the open hand's closed mesh is manifold and oriented");
+        near.iter()
+            .map(|&p| -field.signed_distance(p))
+            .fold(0.0, f64::max)
     }
 
     /// A surface point and outward normal with a clear approach.
@@ -379,19 +396,27 @@ impl Planner {
     }
 
     /// Closes each finger base to tip until it is [`CONTACT_DEPTH`] in, the thumb at the
-    /// twist that best opposes the fingers ([`Planner::oppose_thumb`]).
-    pub fn close_fingers(&self, hand: &HandFrame, cfg: &mut HandConfig) {
+    /// twist that best opposes the fingers ([`Planner::oppose_thumb`]); the closed hand's
+    /// [`Planner::imbalance`].
+    pub fn close_fingers(&self, hand: &HandFrame, cfg: &mut HandConfig) -> f64 {
         for finger in 0..4 {
             self.close_finger(hand, cfg, finger);
         }
-        self.oppose_thumb(hand, cfg);
+        self.oppose_thumb(hand, cfg)
     }
 
     /// Closes the thumb at each of [`THUMB_TWISTS_DEG`] and keeps the one whose contacts
-    /// best oppose the rest ([`Planner::imbalance`]), ties to the smaller twist; a twist
-    /// that puts the open thumb more than [`CONTACT_DEPTH`] in is skipped.
-    fn oppose_thumb(&self, hand: &HandFrame, cfg: &mut HandConfig) {
+    /// best oppose the rest ([`Planner::imbalance`], returned), ties to the smaller twist;
+    /// a twist that puts the open thumb more than [`CONTACT_DEPTH`] in is skipped.
+    fn oppose_thumb(&self, hand: &HandFrame, cfg: &mut HandConfig) -> f64 {
         let thumb = &hand.segments[THUMB_BASE - 1];
+        // Vertices the thumb does not move touch the same whatever its twist.
+        let n = hand.hand.rig.v_template.len();
+        let fixed = self.contacts(
+            hand,
+            &hand.posed(cfg),
+            (0..n).filter(|&i| !hand.moved_by_thumb[i]),
+        );
         let mut best: Option<(f64, HandConfig)> = None;
         for deg in THUMB_TWISTS_DEG {
             let mut c = cfg.clone();
@@ -400,12 +425,19 @@ impl Planner {
                 continue;
             }
             self.close_finger(hand, &mut c, 4);
-            let score = self.imbalance(hand, &c);
+            let moved = self.contacts(
+                hand,
+                &hand.posed(&c),
+                (0..n).filter(|&i| hand.moved_by_thumb[i]),
+            );
+            let score = balance(merge_by_vertex(&fixed, moved));
             if best.as_ref().is_none_or(|b| score < b.0) {
                 best = Some((score, c));
             }
         }
-        *cfg = best.expect("the untwisted thumb is always tried").1;
+        let (score, closed) = best.expect("the untwisted thumb is always tried");
+        *cfg = closed;
+        score
     }
 
     /// Closes one finger base to tip: stage k turns joints k..3 together towards their
@@ -588,6 +620,32 @@ impl Planner {
         }
         best.1
     }
+}
+
+/// Two lists of contacts, each in vertex order, as one in vertex order.
+fn merge_by_vertex(a: &[(usize, Contact)], b: Vec<(usize, Contact)>) -> Vec<(usize, Contact)> {
+    let mut out = Vec::with_capacity(a.len() + b.len());
+    let mut a = a.iter().copied().peekable();
+    for c in b {
+        while let Some(x) = a.next_if(|x| x.0 < c.0) {
+            out.push(x);
+        }
+        out.push(c);
+    }
+    out.extend(a);
+    out
+}
+
+/// [`Planner::imbalance`] of contacts in vertex order: every k-th of them, at most
+/// [`IMBALANCE_CONTACTS`], balanced about their centroid; 1 without contacts.
+fn balance(contacts: Vec<(usize, Contact)>) -> f64 {
+    if contacts.is_empty() {
+        return 1.0;
+    }
+    let every = contacts.len().div_ceil(IMBALANCE_CONTACTS);
+    let contacts: Vec<Contact> = contacts.into_iter().step_by(every).map(|c| c.1).collect();
+    let centre = mean(&contacts.iter().map(|c| c.point).collect::<Vec<_>>());
+    harness::grip::balanced_forces(&contacts, centre, IMBALANCE_LEVER, 0.0).1
 }
 
 /// The `heuristic` generator.

@@ -323,11 +323,7 @@ fn object_grasps(
 /// Objects with all `n` grasps of `method` already in `path`; a torn last line (an
 /// interrupted write) is cut off, and an object with some but not all of its grasps is
 /// an error (the file was not written by this run's settings).
-fn complete_objects(
-    path: &Path,
-    method: &str,
-    opts: &GenerateOptions,
-) -> Result<BTreeSet<String>> {
+fn complete_objects(path: &Path, method: &str, opts: &GenerateOptions) -> Result<BTreeSet<String>> {
     let n = opts.n;
     let Ok(f) = std::fs::File::open(path) else {
         return Ok(BTreeSet::new());
@@ -364,7 +360,11 @@ fn complete_objects(
             ));
         }
         // A rerun with another --seed must not keep the first run's grasps as its own.
-        let index = rec.id.rsplit('/').next().and_then(|k| k.parse::<usize>().ok());
+        let index = rec
+            .id
+            .rsplit('/')
+            .next()
+            .and_then(|k| k.parse::<usize>().ok());
         let expected = index.map(|k| grasp_seed(opts.seed, &rec.object, k));
         if expected.is_none() || rec.seed != expected {
             return Err(Error::line(

@@ -177,7 +177,10 @@ fn planner_keeps_thin_walls_out_of_the_hand() {
     };
     for rec in grasps(&Heuristic, Builtin::Mug, 16, 0) {
         let hand = open::hand(Side::Right).build(&rec.hand).unwrap().closed();
-        let (hs, hw) = (SurfaceMesh::new(&hand, "hand").unwrap(), WindingMesh::new(&hand));
+        let (hs, hw) = (
+            SurfaceMesh::new(&hand, "hand").unwrap(),
+            WindingMesh::new(&hand),
+        );
         let solid = Solid {
             surface: &hs,
             winding: &hw,
@@ -188,7 +191,11 @@ fn planner_keeps_thin_walls_out_of_the_hand() {
             Some(region) => deepest_in_hand(&solid, &object, &region, 0.001),
             None => 0.0,
         };
-        assert!(depth < 0.01, "{}: the mug reaches {depth} m into the hand", rec.id);
+        assert!(
+            depth < 0.01,
+            "{}: the mug reaches {depth} m into the hand",
+            rec.id
+        );
     }
 }
 

@@ -1,13 +1,13 @@
 //! `ghop::rank`: G-HOP's ranking score for any record, with common random numbers.
 //! Expectations: identical hands under shared draws score identically (same input, same
 //! noise); per-grasp draws differ; a hand 5 cm behind a touching grasp scores worse
-//! than the grasp (measured on the primitives' planner grasps at 10 steps x 2 draws: on
-//! 9 of the 10, by -0.02 to 0.16, the three tested here by 0.07 to 0.14); a grasp sunk
-//! 6 cm into the object scores worse than it (on those 10 grasps, sunk 4 cm: 7 worse,
-//! the other 3 within 0.001; 5, 6 and 8 cm: all 10, every grasp's score rising with
-//! the depth; 6 cm by 0.01 to 0.23; the prior's 2.5 cm voxels do not resolve 1-2 cm); a
-//! mesh hand with MANO's topology scores as the parametric hand whose joints and tips
-//! it carries.
+//! than the grasp (on the primitives' 10 planner grasps, `-n 2 --seed 0`, at 10 steps x
+//! 2 draws: all 10, by 0.07 to 0.20); a grasp sunk 8 cm into the object scores worse
+//! than it (on those 10: sunk 4, 5 or 6 cm, 9 worse; the other, the mug's first, has
+//! its palm toward the mug's cavity, so that sunk 4-6 cm the hand sits in the cavity
+//! with only the 4 mm wall through it, 0.2 cm deep at most; sunk 8 cm it reaches the
+//! far wall and all 10 score worse, by 0.06 to 0.36; docs/ghop.md); a mesh hand with
+//! MANO's topology scores as the parametric hand whose joints and tips it carries.
 
 use baselines::heuristic::Heuristic;
 use ghop::rank::{noise_seed, Noise, ObjectRanker, RankOptions};
@@ -91,18 +91,18 @@ fn identical_hands_score_identically_under_shared_draws_only() {
     );
 }
 
-/// Each primitive's first planner grasp against itself sunk 6 cm, and the sphere's,
+/// Each primitive's first planner grasp against itself sunk 8 cm, and the sphere's,
 /// box's and mug's against themselves backed 5 cm away: each moved hand scores worse.
 /// One ranker and one touching score per grasp serve both.
 #[test]
-fn a_grasp_sunk_6_cm_or_backed_5_cm_scores_worse_than_touching() {
+fn a_grasp_sunk_8_cm_or_backed_5_cm_scores_worse_than_touching() {
     let shared = opts(Noise::Shared);
     for b in Builtin::ALL {
         let (spec, rec) = planner_grasp(b);
         let ranker = ObjectRanker::new(prior(), &spec, &spec.load().unwrap()).unwrap();
         let score = |r: &GraspRecord| ranker.score(r, &no_mano(), &shared).unwrap();
         let touching = score(&rec);
-        let sunk = score(&backed(&rec, -0.06));
+        let sunk = score(&backed(&rec, -0.08));
         assert!(sunk > touching, "{} sunk: {sunk} vs {touching}", spec.id);
         if matches!(b, Builtin::Sphere | Builtin::Box | Builtin::Mug) {
             let away = score(&backed(&rec, 0.05));

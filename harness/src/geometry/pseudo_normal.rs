@@ -31,6 +31,19 @@ impl PseudoNormalMesh {
             })?;
         Ok(PseudoNormalMesh { tri })
     }
+
+    /// The distance to the surface (m), negative inside: one closest-point query gives
+    /// both, where a winding number costs a pass over every triangle.
+    pub fn signed_distance(&self, p: Vec3) -> f64 {
+        let q = to_parry(p);
+        let proj = self.tri.project_local_point(q, false);
+        let d = (proj.point - q).length() as f64;
+        if proj.is_inside {
+            -d
+        } else {
+            d
+        }
+    }
 }
 
 impl Inside for PseudoNormalMesh {
