@@ -248,7 +248,7 @@ impl Planner {
             .points
             .iter()
             .map(|s| s.0)
-            .filter(|p| (0..3).all(|k| p[k] >= b.min[k] && p[k] <= b.max[k]))
+            .filter(|p| b.contains(p))
             .collect();
         if near.is_empty() {
             return 0.0;

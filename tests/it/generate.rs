@@ -5,6 +5,13 @@ use crate::common::{graspbench, stderr};
 /// `graspbench generate --objects builtin:primitives --out OUT ARGS...`, which must
 /// succeed: the records written and the log.
 fn generate(out: &std::path::Path, args: &[&str]) -> (String, String) {
+    let o = run_generate(out, args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    (std::fs::read_to_string(out).unwrap(), stderr(&o))
+}
+
+/// `graspbench generate --objects builtin:primitives --out OUT ARGS...`, as it ends.
+fn run_generate(out: &std::path::Path, args: &[&str]) -> std::process::Output {
     let mut all = vec![
         "generate",
         "--objects",
@@ -13,9 +20,7 @@ fn generate(out: &std::path::Path, args: &[&str]) -> (String, String) {
         out.to_str().unwrap(),
     ];
     all.extend_from_slice(args);
-    let o = graspbench(&all);
-    assert!(o.status.success(), "{}", stderr(&o));
-    (std::fs::read_to_string(out).unwrap(), stderr(&o))
+    graspbench(&all)
 }
 
 /// The same seed gives the same records whatever the thread count; a rerun into the
@@ -55,23 +60,18 @@ fn generate_is_deterministic_and_resumes() {
     assert_eq!(again, a);
     assert!(log.contains("5 objects kept"), "{log}");
     let path = dir.path().join("a.jsonl");
-    let o = graspbench(&[
-        "generate",
-        "--objects",
-        "builtin:primitives",
-        "--out",
-        path.to_str().unwrap(),
-        "--method",
-        "heuristic",
-        "-n",
-        "1",
-        "--seed",
-        "4",
-    ]);
+    let o = run_generate(&path, &["--method", "heuristic", "-n", "1", "--seed", "4"]);
     let err = stderr(&o);
     assert!(!o.status.success(), "{err}");
-    assert!(err.contains("a.jsonl:1:") && err.contains("--seed 4"), "{err}");
-    assert_eq!(std::fs::read_to_string(&path).unwrap(), a, "the file is untouched");
+    assert!(
+        err.contains("a.jsonl:1:") && err.contains("--seed 4"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(&path).unwrap(),
+        a,
+        "the file is untouched"
+    );
 }
 
 /// `ghop` (shipped prior, a few SDS iterations) gives the same bytes at 1 and 2 threads,

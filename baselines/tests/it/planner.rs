@@ -199,6 +199,32 @@ fn planner_keeps_thin_walls_out_of_the_hand() {
     }
 }
 
+/// The imbalance the planner closes the thumb by (the thumb's contacts recomputed per
+/// twist, the rest's once) is the whole hand's, recomputed from scratch.
+#[test]
+fn the_thumbs_imbalance_is_the_whole_hands() {
+    use baselines::heuristic::Planner;
+    use harness::rng::SplitMix64;
+    for b in Builtin::ALL {
+        let mesh = spec_of(b).load().unwrap();
+        let planner = Planner::new(&mesh, b.name()).unwrap();
+        let hand = frame(Side::Right);
+        let mut rng = SplitMix64::seeded(7);
+        for _ in 0..3 {
+            let (point, normal) = planner.approach(&mut rng);
+            let fingers = harness::mesh::cross(normal, [0.0, 0.0, 1.0]);
+            let fingers = if harness::mesh::norm(fingers) < 0.1 {
+                [1.0, 0.0, 0.0]
+            } else {
+                harness::mesh::scale(fingers, 1.0 / harness::mesh::norm(fingers))
+            };
+            let mut cfg = planner.place_palm(hand, point, normal, fingers);
+            let fast = planner.close_fingers(hand, &mut cfg);
+            assert_eq!(fast, planner.imbalance(hand, &cfg), "{}", b.name());
+        }
+    }
+}
+
 /// The thumb base's twist is opposition on either side: it brings the flexed thumb's end
 /// joint nearer the index finger's (flexed too) and the palm's centre.
 #[test]
